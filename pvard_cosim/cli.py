@@ -1,0 +1,108 @@
+"""The ``pvard-cosim`` command: one verb per job, mirroring the Python API."""
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import plots, spring_curves
+from .physics import DiscSpring, SpringStack, spring
+from .physics.units import LENGTH_UNITS, length
+
+
+def _friction_pair(text):
+    try:
+        edge, surface = (float(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--mu takes MU_E,MU_S (two numbers), not {text!r}") from None
+    return edge, surface
+
+
+def _disc_from_args(args):
+    dimensions = (args.outer_diameter, args.inner_diameter, args.thickness, args.height)
+    if args.spring and any(d is not None for d in dimensions):
+        raise ValueError("give either --spring or the four dimensions, not both")
+    if args.spring:
+        return spring(args.spring)
+    if any(d is None for d in dimensions):
+        raise ValueError("give --spring NAME or all of --outer-diameter, --inner-diameter, --thickness, --height")
+    return DiscSpring(*(length(d, args.units) for d in dimensions))
+
+
+def write_figure(number, out):
+    """The study's Figure ``number``: CSV and PNG in ``out``; returns their paths."""
+    panels = spring_curves.figure(number)
+    table = spring_curves.panels_table(panels)
+    out.mkdir(parents=True, exist_ok=True)
+    csv = out / f"figure_{number}.csv"
+    table.to_csv(csv, index=False)
+    png = plots.spring_panels(table, out / f"figure_{number}.png", spring_curves.TITLES[number])
+    return csv, png
+
+
+def cmd_spring_curve(args):
+    out = Path(args.out)
+    if args.figure is not None:
+        paths = write_figure(args.figure, out)
+    else:
+        disc = _disc_from_args(args)
+        pairs = args.mu or [(0.0, 0.0)]
+        stacks = spring_curves.friction_variants(disc, args.series, args.parallel, pairs)
+        panel = spring_curves.Panel(f"I = {args.series}, J = {args.parallel}, h/t = {disc.h_over_t:.2f}", stacks)
+        table = spring_curves.panels_table([panel])
+        out.mkdir(parents=True, exist_ok=True)
+        csv = out / "spring_curve.csv"
+        table.to_csv(csv, index=False)
+        paths = (csv, plots.spring_panels(table, out / "spring_curve.png", f"{disc.spring_class} disc spring"))
+    for path in paths:
+        print(path)
+
+
+def cmd_study(args):
+    """The main job: every report the toolkit makes, into one folder."""
+    out = Path(args.out)
+    lines = ["# pvard-cosim study report", "", "## Disc-spring curves (study Figures 20, 40-43)", ""]
+    for number in spring_curves.FIGURES:
+        csv, png = write_figure(number, out / "spring_curves")
+        lines.append(f"- Figure {number}: `{png.relative_to(out)}`, data `{csv.relative_to(out)}`")
+    summary = out / "summary.md"
+    summary.write_text("\n".join(lines) + "\n")
+    print(summary)
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(prog="pvard-cosim", description=__doc__)
+    verbs = parser.add_subparsers(dest="verb", required=True)
+
+    curve = verbs.add_parser("spring-curve", help="load-deflection curves of a disc-spring stack (CSV + PNG)")
+    curve.add_argument("--figure", type=int, choices=sorted(spring_curves.FIGURES), help="reproduce a figure of the study")
+    curve.add_argument("--spring", help="catalogue name: 9712K86 (SDS), LDS-1 ... LDS-4")
+    curve.add_argument("--outer-diameter", type=float)
+    curve.add_argument("--inner-diameter", type=float)
+    curve.add_argument("--thickness", type=float)
+    curve.add_argument("--height", type=float, help="total height H")
+    curve.add_argument("--units", choices=sorted(LENGTH_UNITS), default="mm", help="of the dimensions (default mm)")
+    curve.add_argument("-I", "--series", type=int, default=1, help="discs in series (default 1)")
+    curve.add_argument("-J", "--parallel", type=int, default=1, help="discs in parallel (default 1)")
+    curve.add_argument("--mu", type=_friction_pair, action="append", metavar="MU_E,MU_S",
+                       help="edge and surface friction coefficients; repeat for several curves")
+    curve.add_argument("--out", default=".", help="output folder (default .)")
+    curve.set_defaults(run=cmd_spring_curve)
+
+    study = verbs.add_parser("study", help="the main job: every report, into one folder")
+    study.add_argument("--out", default="results", help="output folder (default results)")
+    study.set_defaults(run=cmd_study)
+    return parser
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        args.run(args)
+    except ValueError as error:
+        print(f"pvard-cosim {args.verb}: error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,32 @@
+"""Argument checks shared by the physics constructors: every refusal names the parameter,
+the value and the allowed range."""
+
+import math
+import numbers
+
+
+def check_range(name, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False):
+    """Return ``value`` as a float if it lies in the range, else raise ``ValueError``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} = {value!r} must be a real number in {_interval(low, high, low_open, high_open)}")
+    value = float(value)
+    below = value <= low if low_open else value < low
+    above = value >= high if high_open else value > high
+    if math.isnan(value) or below or above:
+        raise ValueError(f"{name} = {value:g} is outside the allowed range {_interval(low, high, low_open, high_open)}")
+    return value
+
+
+def check_positive(name, value):
+    return check_range(name, value, 0.0, low_open=True)
+
+
+def check_count(name, value, low=1):
+    """Stacking counts and plate numbers: whole numbers not below ``low``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or value != int(value) or value < low:
+        raise ValueError(f"{name} = {value!r} must be a whole number >= {low}")
+    return int(value)
+
+
+def _interval(low, high, low_open, high_open):
+    return f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"

@@ -1,0 +1,87 @@
+"""The rig around the p-VARD tool: weight on bit (chapter 4.2.1), the lumped drill string
+(eq. viii-ix) and the formation the bit presses on (chapter 4.2.4)."""
+
+import math
+from dataclasses import dataclass
+
+from .checks import check_count, check_positive, check_range
+from .units import G, INCH, KN
+
+WOB_INTERCEPT = 0.8313 * KN  # mechanism, drill motor and swivel [N] (chapter 4.2.1)
+WOB_PER_PLATE = 0.1487 * KN  # one suspended plate [N]
+
+
+def weight_on_bit(plates):
+    """Static WOB [N] of the SDS with ``plates`` suspended plates: W = 0.8313 + 0.1487 n kN."""
+    return WOB_INTERCEPT + WOB_PER_PLATE * check_count("plates", plates, low=0)
+
+
+def top_mass(plates):
+    """The mass whose weight is the WOB: W/g [kg]."""
+    return weight_on_bit(plates) / G
+
+
+@dataclass(frozen=True)
+class DrillString:
+    """A steel pipe as one stiff spring with damping and a one-third lumped mass (eq. viii-ix).
+
+    ``mass`` is the whole string's mass (Table 2: 0.58 kg for the SDS string, couplings included);
+    ``zeta`` the string's damping ratio, 0.01 for small steel pipes [37], taken on the string's
+    own lumped mass: the modal damping of the string, whatever hangs on it.
+    """
+
+    outer_diameter: float
+    inner_diameter: float
+    length: float
+    mass: float
+    E: float = 200e9
+    zeta: float = 0.01
+
+    def __post_init__(self):
+        check_positive("outer_diameter", self.outer_diameter)
+        check_range("inner_diameter", self.inner_diameter, 0.0, self.outer_diameter, high_open=True)
+        check_positive("length", self.length)
+        check_positive("mass", self.mass)
+        check_positive("E", self.E)
+        check_range("zeta", self.zeta, 0.0)
+
+    @classmethod
+    def sds(cls):
+        """The SDS string of Table 2: 1 in OD, 0.75 in ID, 12 in long, 0.58 kg."""
+        return cls(1.0 * INCH, 0.75 * INCH, 12.0 * INCH, 0.58)
+
+    @property
+    def area(self):
+        return math.pi / 4 * (self.outer_diameter**2 - self.inner_diameter**2)
+
+    @property
+    def stiffness(self):
+        """k = AE/l (eq. viii)."""
+        return self.area * self.E / self.length
+
+    @property
+    def lumped_mass(self):
+        """m = mass/3 (eq. ix)."""
+        return self.mass / 3
+
+    @property
+    def damping(self):
+        """c = 2 zeta sqrt(k m) on the lumped mass."""
+        return 2 * self.zeta * math.sqrt(self.stiffness * self.lumped_mass)
+
+
+# The study gives no formation stiffness. We take the bit as a rigid flat punch of the bit's
+# radius on an elastic half-space (Boussinesq): k = 2 E a / (1 - nu^2). The SDS drills
+# fine-grained concrete of UCS ~ 50 MPa with a 35 mm bit [24]; ACI 318 puts its modulus at
+# E = 4700 sqrt(50) MPa = 33.2 GPa, with nu = 0.2.
+ROCK_MODULUS = 4700e6 * math.sqrt(50.0)
+ROCK_POISSON = 0.2
+SDS_BIT_DIAMETER = 35e-3
+
+
+def formation_stiffness(E=ROCK_MODULUS, nu=ROCK_POISSON, bit_diameter=SDS_BIT_DIAMETER):
+    """Contact stiffness [N/m] of a flat bit of ``bit_diameter`` on rock of modulus ``E``."""
+    check_positive("E", E)
+    check_range("nu", nu, 0.0, 0.5, high_open=True)
+    check_positive("bit_diameter", bit_diameter)
+    return 2 * E * (bit_diameter / 2) / (1 - nu**2)

@@ -1,0 +1,123 @@
+"""A stack of I discs in series and J in parallel (eq. v-vii), unilateral, stiffening when flat,
+with the friction hysteresis of chapter 5 (eq. xxi-xxv)."""
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from .backend import NUMPY
+from .checks import check_count, check_positive, check_range
+from .disc import almen_laszlo, almen_laszlo_slope
+from .friction import FrictionGeometry, friction_factor, friction_factor_slope
+from .rig import DrillString
+
+
+def stack_load(delta, direction, disc, geometry, series, parallel, mu_edge, mu_surface, solid_stiffness, xp=NUMPY):
+    """Load [N] of a stack compressed by ``delta`` [m] (the one formula behind every model).
+
+    ``direction`` in [-1, 1] weights the friction: +1 compressing (loading curve), -1 relaxing.
+    A stack does not pull (delta <= 0 gives 0). Once each series disc is flat (delta/I >= h) the
+    stack is as stiff as ``solid_stiffness`` beyond the flat load. Plain arithmetic and ``xp``
+    only, so the same code serves numpy arrays and sympy expressions.
+    """
+    h = disc.free_height
+
+    def disc_stack(d):
+        single = almen_laszlo(d, disc)
+        friction = friction_factor(d, series, parallel, mu_edge, mu_surface, geometry, xp)
+        return single * (parallel + direction * friction)
+
+    compressed = xp.where(
+        delta < series * h,
+        disc_stack(delta / series),
+        disc_stack(h) + solid_stiffness * (delta - series * h),
+    )
+    return xp.where(delta <= 0, 0.0, xp.maximum(compressed, 0.0))
+
+
+class SpringStack:
+    """I discs in series (``series``), J in parallel (``parallel``), edge and surface friction.
+
+    ``solid_stiffness`` [N/m] is the stiffness of the flat stack; by default the SDS drill
+    string's AE/l, as in the study (a flat stack is "as stiff as the drill string").
+    """
+
+    def __init__(self, disc, series=1, parallel=1, mu_edge=0.0, mu_surface=0.0, solid_stiffness=None):
+        self.disc = disc
+        self.series = check_count("series (I)", series)
+        self.parallel = check_count("parallel (J)", parallel)
+        self.mu_edge = check_range("mu_edge", mu_edge, 0.0, 1.0)
+        self.mu_surface = check_range("mu_surface", mu_surface, 0.0, 1.0)
+        if solid_stiffness is None:
+            solid_stiffness = DrillString.sds().stiffness
+        self.solid_stiffness = check_positive("solid_stiffness", solid_stiffness)
+        self.geometry = FrictionGeometry.of(disc)
+
+    def __repr__(self):
+        return (f"SpringStack({self.disc!r}, series={self.series}, parallel={self.parallel}, "
+                f"mu_edge={self.mu_edge}, mu_surface={self.mu_surface})")
+
+    @property
+    def stroke(self):
+        """Deflection [m] at which the stack is flat: I h."""
+        return self.series * self.disc.free_height
+
+    def load(self, deflection, direction=1.0):
+        """Load [N] at stack ``deflection`` [m]; ``direction`` +1 compressing, -1 relaxing,
+        values in between weight the friction (a regularised sign in dynamics)."""
+        direction = _check_direction(direction)
+        return stack_load(np.asarray(deflection, dtype=float), direction, self.disc, self.geometry,
+                          self.series, self.parallel, self.mu_edge, self.mu_surface, self.solid_stiffness)
+
+    def tangent_stiffness(self, deflection, direction=1.0):
+        """d(load)/d(deflection) [N/m]."""
+        direction = _check_direction(direction)
+        delta = np.asarray(deflection, dtype=float)
+        d = np.clip(delta / self.series, 0.0, self.disc.free_height)
+        friction = friction_factor(d, self.series, self.parallel, self.mu_edge, self.mu_surface, self.geometry)
+        friction_slope = friction_factor_slope(d, self.series, self.parallel, self.mu_surface, self.geometry)
+        rising = (almen_laszlo_slope(d, self.disc) * (self.parallel + direction * friction)
+                  + almen_laszlo(d, self.disc) * direction * friction_slope) / self.series
+        return np.where(delta <= 0, 0.0, np.where(delta < self.stroke, rising, self.solid_stiffness))
+
+    def peak(self, direction=0.0):
+        """(deflection, load) of the highest load before the stack is flat."""
+        stroke = self.stroke
+        grid = np.linspace(0.0, stroke, 2001)
+        k = int(np.argmax(self.load(grid, direction)))
+        if k == len(grid) - 1:
+            return stroke, float(self.load(stroke, direction))
+        best = minimize_scalar(lambda x: -self.load(x, direction), bounds=(grid[max(k - 1, 0)], grid[k + 1]),
+                               method="bounded", options={"xatol": stroke * 1e-12})
+        return float(best.x), float(-best.fun)
+
+    @property
+    def capacity(self):
+        """The highest static load [N] the stack carries before it is flat (frictionless)."""
+        return self.peak()[1]
+
+    def static_deflection(self, load, direction=0.0):
+        """Deflection [m] under a static ``load`` [N]: the inverse of the load curve on its first
+        rising branch (frictionless by default: the rest point of the dynamic model). Loads the
+        stack cannot carry before it is flat are refused, with the limit."""
+        load = np.asarray(load, dtype=float)
+        top, capacity = self.peak(direction)
+        if np.any(~np.isfinite(load)) or np.any(load < 0):
+            raise ValueError(f"load = {load} must be finite and >= 0 N")
+        if np.any(load > capacity):
+            raise ValueError(
+                f"load = {np.max(load):g} N exceeds what the stack carries before it is flat: "
+                f"{capacity:g} N (I = {self.series}, J = {self.parallel}); allowed range [0, {capacity:g}] N"
+            )
+        low, high = np.zeros_like(load), np.full_like(load, top)
+        for _ in range(100):  # bisection: the branch is monotone, 100 halvings reach round-off
+            middle = 0.5 * (low + high)
+            below = self.load(middle, direction) < load
+            low, high = np.where(below, middle, low), np.where(below, high, middle)
+        return 0.5 * (low + high)
+
+
+def _check_direction(direction):
+    direction = np.asarray(direction, dtype=float)
+    if np.any(~(np.abs(direction) <= 1.0)):
+        raise ValueError(f"direction = {direction} is outside the allowed range [-1, 1]")
+    return direction

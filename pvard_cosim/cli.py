@@ -69,6 +69,26 @@ def cmd_study(args):
     print(summary)
 
 
+def cmd_build(args):
+    """Regenerate every FMU of fmus/ (or, with --check, fail when a committed one is stale)."""
+    from .fmu.check import stale_fmus
+    from .models.fmus import ALL
+
+    out = Path(args.out)
+    if args.check:
+        stale = stale_fmus(ALL.values(), out)
+        for name, reason in stale:
+            print(f"{out / (name + '.fmu')}: {reason}", file=sys.stderr)
+        if stale:
+            raise SystemExit(f"pvard-cosim build --check: {len(stale)} stale FMU(s); run `pvard-cosim build`")
+        print(f"{len(ALL)} FMUs in {out} are up to date")
+        return
+    from .fmu import build
+
+    for spec in ALL.values():
+        print(build(spec, out, cross=args.cross))
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="pvard-cosim", description=__doc__)
     verbs = parser.add_subparsers(dest="verb", required=True)
@@ -87,6 +107,13 @@ def build_parser():
                        help="edge and surface friction coefficients; repeat for several curves")
     curve.add_argument("--out", default=".", help="output folder (default .)")
     curve.set_defaults(run=cmd_spring_curve)
+
+    build = verbs.add_parser("build", help="generate, compile and zip every FMU into fmus/")
+    build.add_argument("--out", default="fmus", help="output folder (default fmus)")
+    build.add_argument("--check", action="store_true", help="fail when the FMUs there are stale; build nothing")
+    build.add_argument("--cross", action=argparse.BooleanOptionalAction, default=None,
+                       help="also win64 and darwin64 via zig (default: when the cross extra is installed)")
+    build.set_defaults(run=cmd_build)
 
     study = verbs.add_parser("study", help="the main job: every report, into one folder")
     study.add_argument("--out", default="results", help="output folder (default results)")

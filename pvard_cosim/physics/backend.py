@@ -15,7 +15,8 @@ NUMPY = SimpleNamespace(where=np.where, maximum=np.maximum, cos=np.cos, sqrt=np.
 
 SYMPY = SimpleNamespace(
     where=lambda condition, then, otherwise: sp.Piecewise((then, condition), (otherwise, True)),
-    maximum=sp.Max,
+    # Max as a Piecewise: its derivative stays a Piecewise (sympy differentiates Max to Heaviside)
+    maximum=lambda a, b: sp.Piecewise((b, a < b), (a, True)),
     cos=sp.cos,
     sqrt=sp.sqrt,
     tanh=sp.tanh,

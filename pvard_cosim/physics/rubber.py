@@ -1,8 +1,12 @@
 """Rubber dampers of the p-VARD tool (chapter 4.2.3 ii)."""
 
-import math
-
+from .backend import NUMPY
 from .checks import check_count, check_positive, check_range
+
+
+def lab_damping_coefficient(zeta, stiffness, mass, rubbers, xp=NUMPY):
+    """b/n = 2 zeta sqrt(k m)/n, unchecked: numpy or sympy (see :func:`lab_damping`)."""
+    return 2 * zeta * xp.sqrt(stiffness * mass) / rubbers
 
 
 def lab_damping(zeta, stiffness, mass, rubbers=3):
@@ -15,7 +19,7 @@ def lab_damping(zeta, stiffness, mass, rubbers=3):
     zeta = check_range("zeta", zeta, 0.0)
     stiffness = check_positive("stiffness", stiffness)
     mass = check_positive("mass", mass)
-    return 2 * zeta * math.sqrt(stiffness * mass) / check_count("rubbers", rubbers)
+    return float(lab_damping_coefficient(zeta, stiffness, mass, check_count("rubbers", rubbers)))
 
 
 def zhong_stiffness_kn_per_mm(a, f):

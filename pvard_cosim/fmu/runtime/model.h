@@ -49,6 +49,9 @@ extern const unsigned STATE_VR[AT_LEAST_ONE(N_STATES)];      /* Real vr of each 
 extern const unsigned DERIVATIVE_VR[AT_LEAST_ONE(N_STATES)]; /* Real vr of der(x_k) */
 extern const unsigned INPUT_VR[AT_LEAST_ONE(N_INPUTS)];      /* Real vr of each input u_k */
 extern const unsigned OUTPUT_VR[AT_LEAST_ONE(N_OUTPUTS)];    /* Real vr of each output y_k */
+/* Typical magnitude of each state: the absolute tolerance of an integrator is atol*nominal
+ * (fmi2GetNominalsOfContinuousStates; fmpy's CVODE uses rtol*nominal). */
+extern const double STATE_NOMINAL[AT_LEAST_ONE(N_STATES)];
 
 /* Start values of every variable (parameters at their defaults; states at a guess). */
 void model_start_values(ModelData *m);
@@ -76,5 +79,11 @@ void model_jacobian(const ModelData *m, double *dfdx, double *dfdu, double *dydx
 
 /* Zero-crossing functions z[N_EVENT_INDICATORS]; a sign change marks a kink of the model. */
 void model_event_indicators(const ModelData *m, double *z);
+
+/* For implicit calculated parameters: a root of f(m, x) near guess (bracketed by expanding
+ * around it, then safeguarded Newton). f returns the residual and writes its slope to *slope.
+ * Returns 0 and the root in *root, or nonzero when no sign change was found or f is not finite. */
+typedef double (*ScalarResidual)(const ModelData *m, double x, double *slope);
+int solve_scalar(ScalarResidual f, const ModelData *m, double guess, double *root);
 
 #endif

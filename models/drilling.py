@@ -1,0 +1,252 @@
+"""The drilling components of the study (chapter 4), in the equation-block language.
+
+Sign conventions are those of :mod:`.translational`: +s down the string; a compliant element's
+tension ``f`` is negative when it is compressed. Every element starts at static equilibrium:
+bodies at s = 0, v = 0; compliances deflected by the static load they carry.
+"""
+
+from types import SimpleNamespace
+
+import sympy as sp
+
+from pvard_cosim.blocks import Component, time
+from pvard_cosim.physics import SYMPY, DrillString as StringData, FrictionGeometry, formation_stiffness, stack_load
+from pvard_cosim.physics.rig import WOB_INTERCEPT, WOB_PER_PLATE
+from pvard_cosim.physics.rubber import lab_damping_coefficient, zhong_damping_ns_per_mm, zhong_stiffness_kn_per_mm
+from pvard_cosim.physics.units import G
+
+from .translational import Damper, Mass, PartialCompliant, PartialTwoFlanges, SpringDamper
+
+# Friction needs the sign of the compression rate; we regularise it as tanh(rate/V_FRICTION):
+# smooth, so the integrators see no chatter, and within 1 % of the full friction load above
+# 2.6 V_FRICTION. 1 mm/s is well below the rates of the study's runs (a*omega ~ 10 mm/s).
+V_FRICTION = 1e-3
+
+
+class TopDrive(Mass):
+    """The SDS weight-on-bit mass: plates, rack and pinion, drill motor and swivel (4.2.1).
+
+    Parameters: plates [1] suspended plates; weight [N] = 0.8313 + 0.1487 plates kN; m = weight/g
+    States: s [m], v [m/s]
+    Connectors: flange_b (to the string below)
+    """
+
+    def __init__(self, name, plates=2):
+        Component.__init__(self, name)
+        plates = self.parameter("plates", plates, min=0, integer=True, description="suspended WOB plates")
+        self.weight = self.parameter("weight", WOB_INTERCEPT + WOB_PER_PLATE * plates, "N", description="static WOB")
+        self.build(self.weight / G, ("flange_b",))
+
+
+class PneumaticTopDrive(Mass):
+    """The LDS top drive: a mass pushed by pneumatic cylinders that set the static WOB (6.1).
+
+    The cylinders' force is wob - m g, so that wob reaches the string whatever the mass.
+    Parameters: wob [N] 0 ... 100 kN, m [kg]
+    Connectors: flange_b
+    """
+
+    def __init__(self, name, wob=20e3, m=200.0):
+        Component.__init__(self, name)
+        self.weight = self.parameter("wob", wob, "N", min=0.0, max=100e3, description="static weight on bit")
+        m = self.parameter("m_top", m, "kg", min=0.0, min_open=True, description="moving mass of the top drive")
+        self.build(m, ("flange_b",), force=self.weight - m * G)
+
+
+def stack_law(delta, direction, disc, geometry, I, J, mu_e, mu_s, solid_stiffness):
+    return stack_load(delta, direction, disc, geometry, I, J, mu_e, mu_s, solid_stiffness, xp=SYMPY)
+
+
+class BellevilleStack(PartialCompliant):
+    """I x J Belleville discs: the physics library's stack law, unilateral, stiff when flat, with
+    edge and surface friction. ``delta`` is the compression (-s_rel); the friction sign follows the
+    compression rate through tanh(rate / V_FRICTION).
+
+    Parameters: I, J [1]; mu_e, mu_s [1]; solid_stiffness [N/m]; static_load [N]
+    Calculated: delta0 [m] static compression (solves P(delta0) = static_load), k_static [N/m]
+    States: s_rel [m]
+    """
+
+    def __init__(self, name, disc, I=1, J=1, mu_e=0.0, mu_s=0.0, solid_stiffness=None, static_load=0.0):
+        super().__init__(name)
+        I = self.parameter("I", I, min=1, integer=True, description="discs in series")
+        J = self.parameter("J", J, min=1, integer=True, description="discs in parallel")
+        mu_e = self.parameter("mu_e", mu_e, min=0.0, max=1.0, description="edge friction coefficient")
+        mu_s = self.parameter("mu_s", mu_s, min=0.0, max=1.0, description="surface friction coefficient")
+        k_solid = self.parameter("solid_stiffness", solid_stiffness or StringData.sds().stiffness, "N/m",
+                                 min=0.0, min_open=True, description="stiffness of the flat stack")
+        load = self.parameter("static_load", static_load, "N", min=0.0, description="compression at rest")
+        geometry = disc_geometry(disc)
+        law = lambda d, direction: stack_law(d, direction, disc, geometry, I, J, mu_e, mu_s, k_solid)
+        x = sp.Dummy("x", real=True)
+        initial_stiffness = J / I * (disc.load_factor * (disc.free_height**2 * disc.thickness * disc.inv_M
+                                                          + disc.thickness**3 * disc.inv_N))
+        self.delta0 = self.implicit_parameter("delta0", lambda d: law(d, 0) - load, guess=load / initial_stiffness,
+                                              unit="m", description="static compression")
+        self.k_static = self.parameter("k_static", sp.diff(law(x, 0), x).subs(x, self.delta0), "N/m",
+                                       description="tangent stiffness at the static compression")
+        self.set_start(self.s_rel, -self.delta0, nominal=I * disc.free_height / 2)
+        self.delta = self.variable("delta", "m", description="compression")
+        self.equation(self.delta, -self.s_rel)
+        self.equation(self.f, -law(self.delta, sp.tanh(-self.v_rel / V_FRICTION)))
+
+
+def disc_geometry(disc):
+    """Friction geometry of ``disc``: computed for a catalogue disc, or passed through when the
+    disc is already symbolic (selected by a parameter, see :func:`selectable_disc`)."""
+    return disc.geometry if hasattr(disc, "geometry") else FrictionGeometry.of(disc)
+
+
+DISC_FIELDS = ("free_height", "thickness", "load_factor", "inv_M", "inv_N")
+GEOMETRY_FIELDS = ("phi", "theta", "travel", "edge_slip", "surface_slip")
+
+
+def selectable_disc(number, discs):
+    """A disc whose constants are chosen by the integer parameter ``number`` (1, 2, ...)."""
+    def pick(values):
+        return sp.Piecewise(*[(v, sp.Eq(number, k)) for k, v in enumerate(values[:-1], 1)], (values[-1], True))
+
+    geometries = [FrictionGeometry.of(d) for d in discs]
+    fields = {f: pick([getattr(d, f) for d in discs]) for f in DISC_FIELDS}
+    geometry = FrictionGeometry(**{f: pick([getattr(g, f) for g in geometries]) for f in GEOMETRY_FIELDS})
+    return SimpleNamespace(geometry=geometry, **fields)
+
+
+class RubberDamper(Damper):
+    """Lab-scale neoprene rubbers as ideal dampers (eq. xii): d = 2 zeta sqrt(k m)/n.
+
+    Parameters: zeta [1]; rubbers [1] n in series; stiffness [N/m], mass [kg]: the equivalent
+    stiffness and mass of eq. xii (the stack's tangent stiffness at rest and the top mass)
+    """
+
+    def __init__(self, name, zeta=0.15, stiffness=1e5, mass=100.0, rubbers=3):
+        PartialTwoFlanges.__init__(self, name)
+        zeta = self.parameter("zeta", zeta, min=0.0, description="damping ratio of one rubber")
+        n = self.parameter("rubbers", rubbers, min=1, integer=True, description="rubbers in series")
+        k = self.parameter("stiffness", stiffness, "N/m", min=0.0, min_open=True, description="equivalent stiffness")
+        m = self.parameter("mass", mass, "kg", min=0.0, min_open=True, description="equivalent mass")
+        d = self.parameter("d", lab_damping_coefficient(zeta, k, m, n, xp=SYMPY), "N.s/m", description="damping")
+        self.equation(self.f, d * self.v_rel)
+
+
+class ZhongRubber(PartialCompliant):
+    """Field-scale Buna-N rubber (Zhong 2015, eq. x-xi): dynamic stiffness and damping at the
+    excitation amplitude and frequency. They act about the static operating point: the discs
+    carry the static load, the rubber only the vibration (s_rel starts at 0).
+
+    Parameters: amplitude [m], frequency [Hz]
+    Calculated: c [N/m], d [N.s/m] (refused where the fit gives <= 0)
+    """
+
+    def __init__(self, name, amplitude=1e-3, frequency=15.0):
+        super().__init__(name)
+        a = self.parameter("amplitude", amplitude, "m", min=0.0, min_open=True, description="vibration amplitude")
+        self.set_start(self.s_rel, 0.0, nominal=a)
+        f = self.parameter("frequency", frequency, "Hz", min=0.0, min_open=True, description="vibration frequency")
+        c = self.parameter("c", 1e6 * zhong_stiffness_kn_per_mm(a / 1e-3, f), "N/m", description="dynamic stiffness")
+        d = self.parameter("d", 1e3 * zhong_damping_ns_per_mm(a / 1e-3, f), "N.s/m", description="dynamic damping")
+        message = "Zhong's rubber law at amplitude = %g m, frequency = %g Hz gives %s = %g; it must be > 0"
+        self.require(c > 0, message.replace("%s", "stiffness c [N/m]"), a, f, c)
+        self.require(d > 0, message.replace("%s", "damping d [N.s/m]"), a, f, d)
+        self.equation(self.f, c * self.s_rel + d * self.v_rel)
+
+
+class PVARDTool(Component):
+    """The p-VARD tool: a Belleville stack in parallel with a rubber damper (4.2.3).
+
+    Parameters: I, J, zeta, mu_e, mu_s; static_load [N] the WOB it carries at rest;
+    sprung_mass [kg] the top mass (the "equivalent mass" of the rubber law)
+    Outputs: delta [m] stack compression
+    Connectors: flange_a (top), flange_b (bottom)
+    """
+
+    def __init__(self, name, disc, I=20, J=1, zeta=0.15, mu_e=0.0, mu_s=0.0, static_load=1128.7,
+                 sprung_mass=115.1, rubbers=3):
+        super().__init__(name)
+        I = self.parameter("I", I, min=1, integer=True, description="discs in series")
+        J = self.parameter("J", J, min=1, integer=True, description="discs in parallel")
+        zeta = self.parameter("zeta", zeta, min=0.0, description="rubber damping ratio")
+        mu_e = self.parameter("mu_e", mu_e, min=0.0, max=1.0, description="edge friction coefficient")
+        mu_s = self.parameter("mu_s", mu_s, min=0.0, max=1.0, description="surface friction coefficient")
+        load = self.parameter("static_load", static_load, "N", min=0.0, description="WOB carried at rest")
+        mass = self.parameter("sprung_mass", sprung_mass, "kg", min=0.0, min_open=True, description="top mass")
+        self.flange_a, self.flange_b = self.flange("flange_a"), self.flange("flange_b")
+        stack = self.add(BellevilleStack("stack", disc, I, J, mu_e, mu_s, static_load=load))
+        rubber = self.add(RubberDamper("rubber", zeta, stack.k_static, mass, rubbers))
+        for part in (stack, rubber):
+            self.connect(self.flange_a, part.flange_a)
+            self.connect(part.flange_b, self.flange_b)
+        self.delta = self.output("delta", stack.delta, "m", description="stack compression")
+
+
+class Formation(SpringDamper):
+    """The rock under the bit: a stiff spring with parasitic damping, compressed by the WOB.
+    With ``contact_loss`` = 1 it cannot pull the bit (bit bounce); 0 keeps contact (the study).
+
+    Outputs: F_bit [N] bit-rock force, compression positive
+    """
+
+    def __init__(self, name, c, d, static_load, contact_loss=0):
+        self.contact_loss = contact_loss
+        super().__init__(name, c, d, static_load)
+        self.F_bit = self.variable("F_bit", "N", description="bit-rock force, compression positive")
+        self.equation(self.F_bit, -self.f)
+
+
+    def tension(self, linear):
+        loss = self.parameter("contact_loss", self.contact_loss, min=0, max=1, integer=True,
+                              description="1: the bit can lift off the rock")
+        pressing = sp.Piecewise((linear, linear < 0), (0.0, True))
+        return sp.Piecewise((pressing, sp.Eq(loss, 1)), (linear, True))
+
+
+class DrillString(Component):
+    """p-VARD lower body, drill string, bit and formation (4.2.2, 4.2.4), top to bottom.
+
+    The string is k = AE/l with damping ratio 0.01 on its one-third lumped mass, which sits at
+    the bit; the formation is the flat-punch stiffness of :func:`formation_stiffness` with
+    parasitic damping ratio 0.01 on the bit mass.
+    Parameters: static_load [N] the WOB arriving from above at rest; lower_body_mass [kg]
+    Outputs: F_bit [N]
+    Connectors: flange_a (top), flange_b (the rock)
+    """
+
+    def __init__(self, name, static_load=1128.7, lower_body_mass=10.0, string=None, k_formation=None,
+                 zeta_formation=0.01, contact_loss=0):
+        super().__init__(name)
+        string = string or StringData.sds()
+        load = self.parameter("static_load", static_load, "N", min=0.0, description="WOB from above at rest")
+        self.flange_a, self.flange_b = self.flange("flange_a"), self.flange("flange_b")
+        top = self.flange_a
+        if lower_body_mass is not None:
+            lower = self.add(Mass("lower", lower_body_mass))
+            self.connect(self.flange_a, lower.flange_a)
+            load = load + lower.m * G
+            top = lower.flange_b
+        pipe = self.add(SpringDamper("string", string.stiffness, string.damping, load))
+        bit = self.add(Mass("bit", string.lumped_mass))
+        k_f = k_formation or formation_stiffness()
+        d_f = 2 * zeta_formation * (k_f * string.lumped_mass) ** 0.5
+        rock = self.add(Formation("formation", k_f, d_f, load + bit.m * G, contact_loss))
+        self.connect(top, pipe.flange_a)
+        self.connect(pipe.flange_b, bit.flange_a)
+        self.connect(bit.flange_b, rock.flange_a)
+        self.connect(rock.flange_b, self.flange_b)
+        self.F_bit = self.output("F_bit", rock.F_bit, "N", description="bit-rock force, compression positive")
+
+
+class BitRock(Component):
+    """Bit-rock interaction as a displacement source (4.2.4): s = a sin(2 pi rpm/60 t), down.
+
+    Parameters: amplitude [m], rpm [1/min]
+    Outputs: s [m], flange.v [m/s]
+    """
+
+    def __init__(self, name, amplitude=0.5e-3, rpm=200.0):
+        super().__init__(name)
+        a = self.parameter("amplitude", amplitude, "m", min=0.0, description="rock displacement amplitude")
+        rpm = self.parameter("rpm", rpm, "rpm", min=0.0, description="rotary speed")
+        omega = 2 * sp.pi * rpm / 60
+        self.flange = self.flange("flange")
+        self.s = self.output("s", a * sp.sin(omega * time), "m", description="rock displacement, down")
+        self.equation(self.flange.v, a * omega * sp.cos(omega * time))

@@ -1,0 +1,89 @@
+"""The study's drilling systems, assembled from the components (Figures 28 and 29).
+
+Top-level names are the product's interface (README, CLI, FMUs): parameters I, J, plates (SDS)
+or wob (LDS), zeta, amplitude, rpm, mu_e, mu_s; outputs x_top, delta_stack, F_bit.
+"""
+
+from pvard_cosim.blocks import Component
+from pvard_cosim.physics import SPRINGS, spring
+
+from .drilling import BitRock, DrillString, PneumaticTopDrive, PVARDTool, TopDrive, selectable_disc
+
+SDS_SPRING = spring("9712K86")
+LDS_SPRINGS = [SPRINGS[f"LDS-{n}"] for n in range(1, 5)]
+LDS_STROKE_LIMIT = 32e-3  # axial travel the LDS tool's key slots allow (6.2.2)
+LDS_RUBBERS = round(2.0 / 0.25)  # 2 in of 0.25 in neoprene rings in series (6.2.5)
+
+
+class RigidSDS(Component):
+    """The SDS without the p-VARD tool (Figure 28): top mass, drill string, bit, formation, rock."""
+
+    def __init__(self, name="RigidSDS"):
+        super().__init__(name)
+        plates = self.parameter("plates", 2, min=0, integer=True, description="suspended WOB plates")
+        amplitude = self.parameter("amplitude", 0.5e-3, "m", min=0.0, description="rock displacement amplitude")
+        rpm = self.parameter("rpm", 200.0, "rpm", min=0.0, description="rotary speed")
+        top = self.add(TopDrive("top", plates))
+        drill = self.add(DrillString("drill", top.weight, lower_body_mass=None))
+        rock = self.add(BitRock("rock", amplitude, rpm))
+        self.connect(top.flange_b, drill.flange_a)
+        self.connect(drill.flange_b, rock.flange)
+        self.output("x_top", top.s, "m", description="top-mass displacement from its static equilibrium, down")
+        self.output("F_bit", drill.F_bit, "N", description="bit-rock force, compression positive")
+
+
+class CompliantSDS(Component):
+    """The SDS with the p-VARD tool (Figure 29): top mass, p-VARD (9712K86 stack with three lab
+    rubbers), lower body, drill string, bit, formation, rock."""
+
+    def __init__(self, name="CompliantSDS"):
+        super().__init__(name)
+        I = self.parameter("I", 20, min=1, integer=True, description="discs in series")
+        J = self.parameter("J", 1, min=1, integer=True, description="discs in parallel")
+        plates = self.parameter("plates", 2, min=0, integer=True, description="suspended WOB plates")
+        zeta = self.parameter("zeta", 0.15, min=0.0, description="rubber damping ratio")
+        amplitude = self.parameter("amplitude", 0.5e-3, "m", min=0.0, description="rock displacement amplitude")
+        rpm = self.parameter("rpm", 200.0, "rpm", min=0.0, description="rotary speed")
+        mu_e = self.parameter("mu_e", 0.0, min=0.0, max=1.0, description="edge friction coefficient")
+        mu_s = self.parameter("mu_s", 0.0, min=0.0, max=1.0, description="surface friction coefficient")
+        top = self.add(TopDrive("top", plates))
+        pvard = self.add(PVARDTool("pvard", SDS_SPRING, I, J, zeta, mu_e, mu_s, top.weight, top.m))
+        assemble_compliant(self, top, pvard, amplitude, rpm)
+
+
+class CompliantLDS(Component):
+    """The LDS with its p-VARD tool (chapter 6): pneumatic WOB, Table 6 spring by number, eight
+    neoprene rubbers in series; the SDS string and formation stand in for the LDS's, which the
+    study does not give. ``stroke_used`` is the stack compression over the tool's 32 mm travel."""
+
+    def __init__(self, name="CompliantLDS"):
+        super().__init__(name)
+        number = self.parameter("spring", 1, min=1, max=4, integer=True, description="Table 6 spring number")
+        I = self.parameter("I", 20, min=1, integer=True, description="discs in series")
+        J = self.parameter("J", 2, min=1, integer=True, description="discs in parallel")
+        wob = self.parameter("wob", 10e3, "N", min=0.0, max=100e3, description="static weight on bit")
+        zeta = self.parameter("zeta", 0.15, min=0.0, description="rubber damping ratio")
+        amplitude = self.parameter("amplitude", 0.5e-3, "m", min=0.0, description="rock displacement amplitude")
+        rpm = self.parameter("rpm", 200.0, "rpm", min=0.0, description="rotary speed")
+        mu_e = self.parameter("mu_e", 0.0, min=0.0, max=1.0, description="edge friction coefficient")
+        mu_s = self.parameter("mu_s", 0.0, min=0.0, max=1.0, description="surface friction coefficient")
+        top = self.add(PneumaticTopDrive("top", wob))
+        disc = selectable_disc(number, LDS_SPRINGS)
+        pvard = self.add(PVARDTool("pvard", disc, I, J, zeta, mu_e, mu_s, top.weight, top.m, rubbers=LDS_RUBBERS))
+        delta = assemble_compliant(self, top, pvard, amplitude, rpm)
+        self.output("stroke_used", delta / LDS_STROKE_LIMIT, description="stack compression / 32 mm tool travel")
+
+
+def assemble_compliant(system, top, pvard, amplitude, rpm):
+    """Top drive - p-VARD - drill string (lower body, string, bit, formation) - rock; returns
+    the stack compression."""
+    drill = system.add(DrillString("drill", top.weight))
+    rock = system.add(BitRock("rock", amplitude, rpm))
+    system.connect(top.flange_b, pvard.flange_a)
+    system.connect(pvard.flange_b, drill.flange_a)
+    system.connect(drill.flange_b, rock.flange)
+    system.output("x_top", top.s, "m", description="top-mass displacement from its static equilibrium, down")
+    delta = system.output("delta_stack", pvard.delta, "m", description="stack compression, positive compressed")
+    system.output("F_bit", drill.F_bit, "N", description="bit-rock force, compression positive")
+    return delta
+

@@ -1,0 +1,2 @@
+class StructuralError(ValueError):
+    """The equations cannot be ordered into an ODE: singular, higher index, or malformed."""

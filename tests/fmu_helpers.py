@@ -1,0 +1,58 @@
+"""The committed FMUs and an fmpy instance of one whose log messages are kept."""
+
+from ctypes import byref
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Model, FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.logging import addLoggerProxy
+
+FMUS = Path(__file__).resolve().parents[1] / "fmus"
+SYSTEM_FMUS = ["RigidSDS", "CompliantSDS", "CompliantLDS"]
+COMPONENT_FMUS = ["TopDrive", "PVARDTool", "DrillString", "BitRock"]
+
+
+def fmu_path(name):
+    return FMUS / f"{name}.fmu"
+
+
+class Instance:
+    """One fmpy instance (CS or ME) of a committed FMU, with its log messages in ``messages``."""
+
+    def __init__(self, name, kind, directory):
+        path = fmu_path(name)
+        self.description = read_model_description(path)
+        self.vr = {v.name: v.valueReference for v in self.description.modelVariables}
+        self.type = {v.name: v.type for v in self.description.modelVariables}
+        self.messages = []
+        unzipped = extract(path, unzipdir=str(directory))
+        cls = FMU2Slave if kind == "CoSimulation" else FMU2Model
+        self.fmu = cls(guid=self.description.guid, unzipDirectory=unzipped, modelIdentifier=name,
+                       instanceName=name)
+        self._logger = fmi2CallbackLoggerTYPE(self._log)
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = self._logger
+        self.callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        self.callbacks.freeMemory = defaultCallbacks.freeMemory
+        addLoggerProxy(byref(self.callbacks))  # formats the variadic message in C
+        self.fmu.instantiate(callbacks=self.callbacks)
+
+    def _log(self, component, instance, status, category, message):
+        self.messages.append(message.decode())
+
+    def set(self, **values):
+        for name, value in values.items():
+            if self.type[name] == "Integer":
+                self.fmu.setInteger([self.vr[name]], [int(value)])
+            else:
+                self.fmu.setReal([self.vr[name]], [float(value)])
+
+    def get(self, *names):
+        return [self.fmu.getReal([self.vr[n]])[0] if self.type[n] == "Real" else self.fmu.getInteger([self.vr[n]])[0]
+                for n in names]
+
+    def initialize(self, **values):
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.set(**values)
+        self.fmu.exitInitializationMode()

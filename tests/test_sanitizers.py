@@ -1,0 +1,49 @@
+"""The generated C of the real FMUs under AddressSanitizer and UndefinedBehaviorSanitizer: every
+system simulated as Co-Simulation and Model Exchange, through the flat stack and a refused
+parameter, with any sanitizer report failing the run. (The runtime alone is also run under
+valgrind with a C importer in test_runtime.py.)"""
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from pvard_cosim.fmu import build
+from pvard_cosim.models.fmus import ALL
+
+SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g", "-O1"]
+
+DRIVER = textwrap.dedent("""
+    import sys
+    from fmpy import simulate_fmu
+    path, extra = sys.argv[1], eval(sys.argv[2])
+    for kind in ("CoSimulation", "ModelExchange"):
+        simulate_fmu(path, fmi_type=kind, stop_time=0.3, output_interval=1e-3, start_values=extra)
+    try:
+        simulate_fmu(path, stop_time=0.1, start_values={"rtol": -1.0})
+    except Exception:
+        print("refused")
+""")
+
+
+def libasan():
+    found = subprocess.run(["gcc", "-print-file-name=libasan.so"], capture_output=True, text=True).stdout.strip()
+    return found if os.path.isabs(found) and os.path.exists(found) else None
+
+
+# amplitude 2 mm at 200 rpm flattens the SDS stack (the study's flat-stack case)
+@pytest.mark.skipif(libasan() is None, reason="gcc's libasan is not installed")
+@pytest.mark.parametrize("name, extra", [("CompliantSDS", {"amplitude": 2e-3}), ("CompliantLDS", {"spring": 3}),
+                                         ("RigidSDS", {})])
+def test_system_fmu_is_sanitizer_clean(name, extra, tmp_path):
+    path = build(ALL[name], tmp_path, cross=False, extra_cflags=SANITIZE)
+    env = {**os.environ, "LD_PRELOAD": libasan(), "ASAN_OPTIONS": "detect_leaks=0:abort_on_error=0",
+           "UBSAN_OPTIONS": "print_stacktrace=1"}
+    done = subprocess.run([sys.executable, "-c", DRIVER, str(path), repr(extra)], env=env, capture_output=True,
+                          text=True, timeout=600)
+    report = done.stderr
+    assert done.returncode == 0, report[-3000:]
+    assert "AddressSanitizer" not in report and "runtime error" not in report, report[-3000:]
+    assert "refused" in done.stdout

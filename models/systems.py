@@ -54,11 +54,12 @@ class CompliantSDS(Component):
 class CompliantLDS(Component):
     """The LDS with its p-VARD tool (chapter 6): pneumatic WOB, Table 6 spring by number, eight
     neoprene rubbers in series; the SDS string and formation stand in for the LDS's, which the
-    study does not give. ``stroke_used`` is the stack compression over the tool's 32 mm travel."""
+    study does not give. ``stroke_used`` is the stack compression over the tool's 32 mm travel.
+    Default: spring #3, I = 20, J = 2 (4.84 in of the 5 in stack space), 10 kN: half its stroke."""
 
     def __init__(self, name="CompliantLDS"):
         super().__init__(name)
-        number = self.parameter("spring", 1, min=1, max=4, integer=True, description="Table 6 spring number")
+        number = self.parameter("spring", 3, min=1, max=4, integer=True, description="Table 6 spring number")
         I = self.parameter("I", 20, min=1, integer=True, description="discs in series")
         J = self.parameter("J", 2, min=1, integer=True, description="discs in parallel")
         wob = self.parameter("wob", 10e3, "N", min=0.0, max=100e3, description="static weight on bit")

@@ -200,3 +200,23 @@ def test_build_check_passes_on_the_committed_fmus_and_catches_a_stale_one(tmp_pa
     with pytest.raises(SystemExit, match="1 stale FMU"):
         main(["build", "--check", "--out", str(stale)])
     assert "BitRock.fmu: differs in modelDescription.xml" in capsys.readouterr().err
+
+
+def test_regularised_friction_traces_the_chapter_5_hysteresis_loop():
+    """In steady vibration the stack's force-compression loop encloses the energy friction takes
+    per cycle: the area of the quasi-static loop of the physics library over the same swing.
+    Without friction the loop closes (what is left is the decaying start, < 5 % here)."""
+    def last_cycle(mu):
+        result = simulate_fmu(str(fmu_path("CompliantSDS")), stop_time=6.0, output_interval=2e-4,
+                              start_values={"mu_e": mu, "rpm": 300.0}, output=["delta_stack", "pvard.stack.f"])
+        cycle = result["time"] >= 6.0 - 60 / 300  # the last revolution
+        return result["delta_stack"][cycle], -result["pvard.stack.f"][cycle]
+
+    delta, load = last_cycle(0.1)
+    area = np.trapezoid(load, delta)
+    stack = SpringStack(SDS_SPRING, 20, 1, mu_edge=0.1)
+    swing = np.linspace(delta.min(), delta.max(), 400)
+    quasi_static = np.trapezoid(stack.load(swing, +1) - stack.load(swing, -1), swing)
+    assert area == pytest.approx(quasi_static, rel=0.02)
+    delta, load = last_cycle(0.0)
+    assert abs(np.trapezoid(load, delta)) < 0.05 * area

@@ -10,18 +10,14 @@ from types import SimpleNamespace
 import sympy as sp
 
 from pvard_cosim.blocks import Component, time
-from pvard_cosim.physics import SYMPY, DrillString as StringData, FrictionGeometry, formation_stiffness, stack_load
-from pvard_cosim.physics.rig import WOB_INTERCEPT, WOB_PER_PLATE
+from pvard_cosim.physics import (LDS_SPRINGS, SYMPY, DrillString as StringData, FrictionGeometry, formation_stiffness,
+                                 friction_direction, stack_load)
+from pvard_cosim.physics.rig import (FORMATION_DAMPING_RATIO, LDS_TOP_MASS, LOWER_BODY_MASS, SDS_RUBBERS, WOB_INTERCEPT,
+                                     WOB_PER_PLATE, damping_coefficient)
 from pvard_cosim.physics.rubber import lab_damping_coefficient, zhong_damping_ns_per_mm, zhong_stiffness_kn_per_mm
 from pvard_cosim.physics.units import G
 
 from .translational import Damper, Mass, PartialCompliant, PartialTwoFlanges, SpringDamper
-
-# Friction needs the sign of the compression rate; we regularise it as tanh(rate/V_FRICTION):
-# smooth, so the integrators see no chatter, and within 1 % of the full friction load above
-# 2.6 V_FRICTION. 1 mm/s is well below the rates of the study's runs (a*omega ~ 10 mm/s).
-V_FRICTION = 1e-3
-
 
 class TopDrive(Mass):
     """The SDS weight-on-bit mass: plates, rack and pinion, drill motor and swivel (4.2.1).
@@ -46,7 +42,7 @@ class PneumaticTopDrive(Mass):
     Connectors: flange_b
     """
 
-    def __init__(self, name, wob=20e3, m=200.0):
+    def __init__(self, name, wob=10e3, m=LDS_TOP_MASS):
         Component.__init__(self, name)
         self.weight = self.parameter("wob", wob, "N", min=0.0, max=100e3, description="static weight on bit")
         m = self.parameter("m_top", m, "kg", min=0.0, min_open=True, description="moving mass of the top drive")
@@ -60,7 +56,7 @@ def stack_law(delta, direction, disc, geometry, I, J, mu_e, mu_s, solid_stiffnes
 class BellevilleStack(PartialCompliant):
     """I x J Belleville discs: the physics library's stack law, unilateral, stiff when flat, with
     edge and surface friction. ``delta`` is the compression (-s_rel); the friction sign follows the
-    compression rate through tanh(rate / V_FRICTION).
+    compression rate through :func:`~pvard_cosim.physics.friction_direction` (a tanh).
 
     Parameters: I, J [1]; mu_e, mu_s [1]; solid_stiffness [N/m]; static_load [N]
     Calculated: delta0 [m] static compression (solves P(delta0) = static_load), k_static [N/m]
@@ -88,7 +84,7 @@ class BellevilleStack(PartialCompliant):
         self.set_start(self.s_rel, -self.delta0, nominal=I * disc.free_height / 2)
         self.delta = self.variable("delta", "m", description="compression")
         self.equation(self.delta, -self.s_rel)
-        self.equation(self.f, -law(self.delta, sp.tanh(-self.v_rel / V_FRICTION)))
+        self.equation(self.f, -law(self.delta, friction_direction(-self.v_rel, SYMPY)))
 
 
 def disc_geometry(disc):
@@ -155,14 +151,18 @@ class PVARDTool(Component):
     """The p-VARD tool: a Belleville stack in parallel with a rubber damper (4.2.3).
 
     Parameters: I, J, zeta, mu_e, mu_s; static_load [N] the WOB it carries at rest;
-    sprung_mass [kg] the top mass (the "equivalent mass" of the rubber law)
+    sprung_mass [kg] the top mass (the "equivalent mass" of the rubber law); with disc=None,
+    spring [1] the Table 6 spring (the LDS tool)
     Outputs: delta [m] stack compression
     Connectors: flange_a (top), flange_b (bottom)
     """
 
     def __init__(self, name, disc, I=20, J=1, zeta=0.15, mu_e=0.0, mu_s=0.0, static_load=1128.7,
-                 sprung_mass=115.1, rubbers=3):
+                 sprung_mass=115.1, rubbers=SDS_RUBBERS, spring=3):
         super().__init__(name)
+        if disc is None:  # the LDS tool: a Table 6 spring chosen by number
+            number = self.parameter("spring", spring, min=1, max=4, integer=True, description="Table 6 spring number")
+            disc = selectable_disc(number, LDS_SPRINGS)
         I = self.parameter("I", I, min=1, integer=True, description="discs in series")
         J = self.parameter("J", J, min=1, integer=True, description="discs in parallel")
         zeta = self.parameter("zeta", zeta, min=0.0, description="rubber damping ratio")
@@ -211,8 +211,8 @@ class DrillString(Component):
     Connectors: flange_a (top), flange_b (the rock)
     """
 
-    def __init__(self, name, static_load=1128.7, lower_body_mass=10.0, string=None, k_formation=None,
-                 zeta_formation=0.01, contact_loss=0):
+    def __init__(self, name, static_load=1128.7, lower_body_mass=LOWER_BODY_MASS, string=None, k_formation=None,
+                 zeta_formation=FORMATION_DAMPING_RATIO, contact_loss=0):
         super().__init__(name)
         string = string or StringData.sds()
         load = self.parameter("static_load", static_load, "N", min=0.0, description="WOB from above at rest")
@@ -226,7 +226,7 @@ class DrillString(Component):
         pipe = self.add(SpringDamper("string", string.stiffness, string.damping, load))
         bit = self.add(Mass("bit", string.lumped_mass))
         k_f = k_formation or formation_stiffness()
-        d_f = 2 * zeta_formation * (k_f * string.lumped_mass) ** 0.5
+        d_f = damping_coefficient(zeta_formation, k_f, string.lumped_mass)
         rock = self.add(Formation("formation", k_f, d_f, load + bit.m * G, contact_loss))
         self.connect(top, pipe.flange_a)
         self.connect(pipe.flange_b, bit.flange_a)

@@ -1,4 +1,4 @@
-"""What fmus/ holds: the component FMUs of the co-simulation partition and the system FMUs.
+"""What fmus/ holds: the component FMUs of the co-simulation partitions and the system FMUs.
 
 Partition (DESIGN.md): stiff elements never straddle an FMU boundary. TopDrive answers a
 velocity to the force the p-VARD puts on it; PVARDTool answers forces to the velocities of its
@@ -9,8 +9,11 @@ force on the rock; BitRock is the rock's motion (its force input is the reaction
 from pvard_cosim.blocks import FORCE_OUT, VELOCITY_OUT
 from pvard_cosim.fmu import FmuSpec
 
-from .drilling import BitRock, DrillString, PVARDTool, TopDrive
+from pvard_cosim.physics.rig import LDS_RUBBERS
+
+from .drilling import BitRock, DrillString, PneumaticTopDrive, PVARDTool, TopDrive
 from .systems import SDS_SPRING, CompliantLDS, CompliantSDS, RigidSDS
+
 
 SYSTEM_EXPERIMENT = (5.0, 1e-3, 1e-6)
 
@@ -21,6 +24,21 @@ COMPONENTS = {
     "DrillString": FmuSpec("DrillString", lambda: DrillString("DrillString"),
                            {"flange_a": VELOCITY_OUT, "flange_b": FORCE_OUT}),
     "BitRock": FmuSpec("BitRock", lambda: BitRock("BitRock"), {"flange": VELOCITY_OUT}),
+    # the rigid string (no p-VARD lower body) and the LDS's own top drive and tool
+    "RigidDrillString": FmuSpec("RigidDrillString", lambda: DrillString("RigidDrillString", lower_body_mass=None),
+                                {"flange_a": VELOCITY_OUT, "flange_b": FORCE_OUT}),
+    "PneumaticTopDrive": FmuSpec("PneumaticTopDrive", lambda: PneumaticTopDrive("PneumaticTopDrive"),
+                                 {"flange_b": VELOCITY_OUT}),
+    "LDSPVARDTool": FmuSpec("LDSPVARDTool", lambda: PVARDTool("LDSPVARDTool", None, J=2, rubbers=LDS_RUBBERS),
+                            {"flange_a": FORCE_OUT, "flange_b": FORCE_OUT}),
+}
+
+# Which component FMU each child of a system is, for co-simulation; the couplings themselves
+# come from the system's connect() statements and the FMUs' causality.
+PARTITIONS = {
+    "RigidSDS": {"top": "TopDrive", "drill": "RigidDrillString", "rock": "BitRock"},
+    "CompliantSDS": {"top": "TopDrive", "pvard": "PVARDTool", "drill": "DrillString", "rock": "BitRock"},
+    "CompliantLDS": {"top": "PneumaticTopDrive", "pvard": "LDSPVARDTool", "drill": "DrillString", "rock": "BitRock"},
 }
 
 SYSTEMS = {name: FmuSpec(name, system, {}, SYSTEM_EXPERIMENT)

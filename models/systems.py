@@ -5,14 +5,12 @@ or wob (LDS), zeta, amplitude, rpm, mu_e, mu_s; outputs x_top, delta_stack, F_bi
 """
 
 from pvard_cosim.blocks import Component
-from pvard_cosim.physics import SPRINGS, spring
+from pvard_cosim.physics import spring
+from pvard_cosim.physics.rig import LDS_RUBBERS, LDS_STROKE_LIMIT, LDS_TOP_MASS
 
-from .drilling import BitRock, DrillString, PneumaticTopDrive, PVARDTool, TopDrive, selectable_disc
+from .drilling import BitRock, DrillString, PneumaticTopDrive, PVARDTool, TopDrive
 
 SDS_SPRING = spring("9712K86")
-LDS_SPRINGS = [SPRINGS[f"LDS-{n}"] for n in range(1, 5)]
-LDS_STROKE_LIMIT = 32e-3  # axial travel the LDS tool's key slots allow (6.2.2)
-LDS_RUBBERS = round(2.0 / 0.25)  # 2 in of 0.25 in neoprene rings in series (6.2.5)
 
 
 class RigidSDS(Component):
@@ -68,9 +66,9 @@ class CompliantLDS(Component):
         rpm = self.parameter("rpm", 200.0, "rpm", min=0.0, description="rotary speed")
         mu_e = self.parameter("mu_e", 0.0, min=0.0, max=1.0, description="edge friction coefficient")
         mu_s = self.parameter("mu_s", 0.0, min=0.0, max=1.0, description="surface friction coefficient")
-        top = self.add(PneumaticTopDrive("top", wob))
-        disc = selectable_disc(number, LDS_SPRINGS)
-        pvard = self.add(PVARDTool("pvard", disc, I, J, zeta, mu_e, mu_s, top.weight, top.m, rubbers=LDS_RUBBERS))
+        top = self.add(PneumaticTopDrive("top", wob, LDS_TOP_MASS))
+        pvard = self.add(PVARDTool("pvard", None, I, J, zeta, mu_e, mu_s, top.weight, top.m, rubbers=LDS_RUBBERS,
+                                   spring=number))
         delta = assemble_compliant(self, top, pvard, amplitude, rpm)
         self.output("stroke_used", delta / LDS_STROKE_LIMIT, description="stack compression / 32 mm tool travel")
 

@@ -89,6 +89,44 @@ def cmd_build(args):
         print(build(spec, out, cross=args.cross))
 
 
+def _assignment(text):
+    name, sep, value = text.partition("=")
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f"--set takes name=value, not {text!r}")
+    try:
+        return name, float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--set {name}: {value!r} is not a number") from None
+
+
+def cmd_simulate(args):
+    """Co-simulate a system's component FMUs (or, with --reference, solve the reference ODE)."""
+    from . import cosimulate, reference
+
+    parameters = dict(args.set or [])
+    if args.reference:
+        result = reference.solve(args.system, stop_time=args.stop_time, parameters=parameters)
+    else:
+        result = cosimulate(args.system, master=args.master, step=args.step, stop_time=args.stop_time,
+                            parameters=parameters, tolerance=args.tolerance)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    result.to_csv(out, index=False)
+    print(out)
+    if args.plot:
+        print(plots.time_series(result, out.with_suffix(".png"), f"{args.system} {parameters or ''}"))
+
+
+def cmd_validate(args):
+    """Every system x master x step against the reference: validation.md, CSV and plots."""
+    from . import validation
+
+    cases = [c for c in validation.CASES if not args.case or c.name in args.case]
+    steps = args.steps or validation.STEPS
+    tables = [validation.run_case(case, steps) for case in cases]
+    print(validation.report(tables, args.out))
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="pvard-cosim", description=__doc__)
     verbs = parser.add_subparsers(dest="verb", required=True)
@@ -115,6 +153,26 @@ def build_parser():
                        help="also win64 and darwin64 via zig (default: when the cross extra is installed)")
     build.set_defaults(run=cmd_build)
 
+    from .master import MASTERS
+
+    simulate = verbs.add_parser("simulate", help="co-simulate a system's component FMUs into a CSV")
+    simulate.add_argument("system", choices=["RigidSDS", "CompliantSDS", "CompliantLDS"])
+    simulate.add_argument("--master", choices=list(MASTERS), default="gauss-seidel")
+    simulate.add_argument("--step", type=float, default=1e-3, help="communication step [s] (default 1e-3)")
+    simulate.add_argument("--stop-time", type=float, default=5.0, help="[s] (default 5)")
+    simulate.add_argument("--tolerance", type=float, help="of the iterative and adaptive masters")
+    simulate.add_argument("--set", type=_assignment, action="append", metavar="NAME=VALUE", help="a parameter")
+    simulate.add_argument("--reference", action="store_true", help="solve the reference ODE instead")
+    simulate.add_argument("--out", default="simulation.csv")
+    simulate.add_argument("--plot", action="store_true", help="also a PNG beside the CSV")
+    simulate.set_defaults(run=cmd_simulate)
+
+    validate = verbs.add_parser("validate", help="every system x master x step against the reference ODE")
+    validate.add_argument("--out", default="validation", help="output folder (default validation)")
+    validate.add_argument("--case", action="append", help="only these cases (compliant, 'flat stack', rigid, LDS)")
+    validate.add_argument("--steps", type=float, nargs="+", help="communication steps [s]")
+    validate.set_defaults(run=cmd_validate)
+
     study = verbs.add_parser("study", help="the main job: every report, into one folder")
     study.add_argument("--out", default="results", help="output folder (default results)")
     study.set_defaults(run=cmd_study)
@@ -125,7 +183,7 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         args.run(args)
-    except ValueError as error:
+    except (ValueError, RuntimeError) as error:
         print(f"pvard-cosim {args.verb}: error: {error}", file=sys.stderr)
         return 2
     return 0

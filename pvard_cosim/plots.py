@@ -34,3 +34,37 @@ def spring_panels(table, path, title):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def validation_errors(table, path, title):
+    """Max error of x_top and the amplitude error against the step, one line per master."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for master, rows in table[table["status"] == "ok"].groupby("master", sort=False):
+        axes[0].loglog(rows["step"], rows["x_top_max"], "o-", label=master)
+        axes[1].loglog(rows["step"], rows["amplitude_error"], "o-", label=master)
+    for ax, label in zip(axes, ("max error of x_top / range", "amplitude error (relative)")):
+        ax.set_xlabel("communication step H [s]")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize="small")
+    fig.suptitle(f"co-simulation vs reference: {title}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def time_series(frame, path, title):
+    """Each output of a simulation against time, one panel each."""
+    names = [c for c in frame.columns if c != "time"]
+    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.2 * len(names)), sharex=True, squeeze=False)
+    for ax, name in zip(axes[:, 0], names):
+        ax.plot(frame["time"], frame[name], lw=0.8)
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -17,7 +17,8 @@ from fmu_helpers import COMPONENT_FMUS, FMUS, SYSTEM_FMUS, fmu_path
 from pvard_cosim.cli import main
 from pvard_cosim.fmu import build
 from pvard_cosim.models.fmus import ALL
-from pvard_cosim.models.systems import LDS_SPRINGS, SDS_SPRING
+from pvard_cosim.models.systems import SDS_SPRING
+from pvard_cosim.physics import LDS_SPRINGS
 from pvard_cosim.physics import DrillString, SpringStack, weight_on_bit
 from pvard_cosim.physics.units import G
 

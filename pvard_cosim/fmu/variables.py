@@ -86,9 +86,11 @@ def variable_table(model):
     return table
 
 
-def default_values(model):
-    """Parameters and explicit calculated parameters at their defaults (implicit ones are left)."""
+def default_values(model, overrides=None):
+    """Parameters (at their defaults, or ``overrides``: symbol -> value) and the explicit
+    calculated parameters that follow from them; implicit ones are left out."""
     values = {s: sp.sympify(model.flat.quantities[s].start) for s in model.parameters}
+    values.update({s: sp.sympify(v) for s, v in (overrides or {}).items()})
     for symbol, expression in model.calculated:
         if not isinstance(expression, tuple):
             values[symbol] = expression.xreplace(values)

@@ -4,16 +4,17 @@ The same functions build the sympy expressions of the equation blocks (see :mod:
 """
 
 from .backend import NUMPY, SYMPY
-from .catalogue import SPRINGS, spring
+from .catalogue import LDS_SPRINGS, SPRINGS, spring
 from .disc import DiscSpring, almen_laszlo, almen_laszlo_slope
 from .friction import FrictionGeometry, friction_factor
 from .rig import DrillString, formation_stiffness, top_mass, weight_on_bit
 from .rubber import lab_damping, zhong_rubber
-from .stack import SpringStack, stack_load
+from .stack import FRICTION_RATE, SpringStack, friction_direction, stack_load
 from .units import G, INCH, MM
 
 __all__ = [
-    "NUMPY", "SYMPY", "SPRINGS", "spring", "DiscSpring", "almen_laszlo", "almen_laszlo_slope",
+    "NUMPY", "SYMPY", "LDS_SPRINGS", "SPRINGS", "spring", "DiscSpring", "almen_laszlo", "almen_laszlo_slope",
     "FrictionGeometry", "friction_factor", "DrillString", "formation_stiffness", "top_mass",
-    "weight_on_bit", "lab_damping", "zhong_rubber", "SpringStack", "stack_load", "G", "INCH", "MM",
+    "weight_on_bit", "lab_damping", "zhong_rubber", "SpringStack", "stack_load", "FRICTION_RATE",
+    "friction_direction", "G", "INCH", "MM",
 ]

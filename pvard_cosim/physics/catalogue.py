@@ -16,6 +16,8 @@ SPRINGS = {
     "LDS-4": _inch(2.0, 1.0, 0.142, 0.177),
 }
 
+LDS_SPRINGS = [SPRINGS[f"LDS-{n}"] for n in range(1, 5)]  # by Table 6 number - 1
+
 _ALIASES = {"SDS": "9712K86", "MCMASTER9712K86": "9712K86"}
 
 

@@ -7,6 +7,15 @@ from dataclasses import dataclass
 from .checks import check_count, check_positive, check_range
 from .units import G, INCH, KN
 
+LOWER_BODY_MASS = 10.0  # kg: the p-VARD lower body of the compliant SDS (Table 2)
+SDS_RUBBERS = 3         # lab rubbers in series in the SDS tool (Table 2)
+LDS_RUBBERS = round(2.0 / 0.25)  # 2 in of 0.25 in neoprene rings in series (6.2.5)
+LDS_STROKE_LIMIT = 32e-3  # m: the axial travel the LDS tool's key slots allow (6.2.2)
+# The study gives no moving mass for the LDS top drive; its cylinders set the WOB whatever the
+# mass, which enters only the dynamics and the rubber law. Assumed: 200 kg.
+LDS_TOP_MASS = 200.0
+FORMATION_DAMPING_RATIO = 0.01  # parasitic damping of the formation spring, on the bit mass
+
 WOB_INTERCEPT = 0.8313 * KN  # mechanism, drill motor and swivel [N] (chapter 4.2.1)
 WOB_PER_PLATE = 0.1487 * KN  # one suspended plate [N]
 
@@ -67,7 +76,12 @@ class DrillString:
     @property
     def damping(self):
         """c = 2 zeta sqrt(k m) on the lumped mass."""
-        return 2 * self.zeta * math.sqrt(self.stiffness * self.lumped_mass)
+        return damping_coefficient(self.zeta, self.stiffness, self.lumped_mass)
+
+
+def damping_coefficient(zeta, stiffness, mass):
+    """c = 2 zeta sqrt(k m): the viscous damping that gives a spring-mass the ratio zeta."""
+    return 2 * zeta * math.sqrt(stiffness * mass)
 
 
 # The study gives no formation stiffness. We take the bit as a rigid flat punch of the bit's

@@ -11,6 +11,18 @@ from .friction import FrictionGeometry, friction_factor, friction_factor_slope
 from .rig import DrillString
 
 
+# In dynamics the friction's sign follows the compression rate, regularised as
+# tanh(rate/FRICTION_RATE): smooth, so integrators see no chatter, and within 1 % of the full
+# friction load above 2.6 FRICTION_RATE. 1 mm/s lies well below the rates of the study's runs
+# (a omega ~ 10 mm/s).
+FRICTION_RATE = 1e-3
+
+
+def friction_direction(rate, xp=NUMPY):
+    """The ``direction`` of :func:`stack_load` for a compression ``rate`` [m/s]."""
+    return xp.tanh(rate / FRICTION_RATE)
+
+
 def stack_load(delta, direction, disc, geometry, series, parallel, mu_edge, mu_surface, solid_stiffness, xp=NUMPY):
     """Load [N] of a stack compressed by ``delta`` [m] (the one formula behind every model).
 

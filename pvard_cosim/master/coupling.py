@@ -1,0 +1,108 @@
+"""The coupled system a master runs, derived, not typed again: which component FMU each child
+of a system model is (``models.fmus.PARTITIONS``), how they connect (the system's ``connect``
+statements), which side gives the velocity and which the force (each FMU's causality), the
+parameter values of every component (the system's bindings evaluated), and where the system's
+outputs come from (its output equations)."""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fmpy import read_model_description
+
+from ..blocks import causalize, flatten
+from ..fmu.variables import default_values
+
+FMUS = Path(__file__).resolve().parents[2] / "fmus"
+
+
+@dataclass
+class Link:
+    """One coupled input: ``target.input = sign * source.output``."""
+
+    source: str
+    output: str
+    target: str
+    input: str
+    sign: float
+    bond: str  # the connection it belongs to, for messages
+
+
+@dataclass
+class Plan:
+    system: str
+    components: dict          # child name -> FMU path
+    links: list               # [Link]
+    parameters: dict          # child name -> {FMU parameter name: value}
+    outputs: dict             # system output -> (child, FMU output name)
+    variables: dict = field(default_factory=dict)  # child -> {name: ScalarVariable}
+
+
+def system_model(system):
+    from ..models import fmus, systems
+
+    if system not in fmus.PARTITIONS:
+        raise ValueError(f"system {system!r} is not one of {sorted(fmus.PARTITIONS)}")
+    return getattr(systems, system)(), fmus.PARTITIONS[system]
+
+
+def plan(system, parameters=None, folder=FMUS):
+    """Everything a master needs to co-simulate ``system`` with ``parameters`` (top-level names)."""
+    root, partition = system_model(system)
+    model = causalize(flatten(root))
+    flat = model.flat
+    top = {q.name: s for s, q in flat.quantities.items() if q.owner is root and flat.kinds[s] == "parameter"}
+    unknown = sorted(set(parameters or {}) - set(top))
+    if unknown:
+        raise ValueError(f"{system} has no parameter {', '.join(unknown)}; it has {', '.join(top)}")
+    components = {child: Path(folder) / f"{fmu}.fmu" for child, fmu in partition.items()}
+    variables = {child: {v.name: v for v in read_model_description(str(p)).modelVariables}
+                 for child, p in components.items()}
+    values = default_values(model, {top[n]: v for n, v in (parameters or {}).items()})
+    component_parameters = {child: {} for child in components}
+    for symbol, value in values.items():
+        child, _, local = flat.quantities[symbol].path.partition(".")
+        variable = variables.get(child, {}).get(local)
+        if variable is not None and variable.causality == "parameter":
+            component_parameters[child][local] = float(value)
+    return Plan(system, components, _links(root, variables), component_parameters, _outputs(root, flat, variables),
+                variables)
+
+
+def _links(root, variables):
+    links = []
+    for a, b in root.connections:
+        ends = []
+        for flange in (a, b):
+            child = flange.owner.name
+            answers = {kind for kind in ("v", "f")
+                       if getattr(variables[child].get(f"{flange.name}.{kind}"), "causality", None) == "output"}
+            ends.append((child, flange.name, answers))
+        bond = f"{ends[0][0]}.{ends[0][1]} <-> {ends[1][0]}.{ends[1][1]}"
+        (ca, fa, sa), (cb, fb, sb) = ends
+        if sa == sb:
+            what = "a velocity" if sa == {"v"} else "a force" if sa == {"f"} else "nothing"
+            raise ValueError(f"{bond}: both sides answer {what}; one FMU must give the velocity and the other the "
+                             "force (two bodies joined across FMUs need a compliance between them)")
+        if sa != {"v"}:
+            (ca, fa), (cb, fb) = (cb, fb), (ca, fa)
+        links.append(Link(ca, f"{fa}.v", cb, f"{fb}.v", 1.0, bond))   # velocity: equal potentials
+        links.append(Link(cb, f"{fb}.f", ca, f"{fa}.f", -1.0, bond))  # force: flows sum to zero
+    return links
+
+
+def _outputs(root, flat, variables):
+    """System output -> (expression, {symbol: (child, FMU variable)}) from its output equation."""
+    outputs = {}
+    for symbol, quantity in flat.quantities.items():
+        if quantity.owner is not root or flat.kinds[symbol] != "output":
+            continue
+        (residual,) = [eq for eq in root.equations if symbol in eq.free_symbols]
+        expression = symbol - residual  # output equations read  out - expression = 0
+        sources = {}
+        for s in expression.free_symbols:
+            child, _, local = flat.quantities[s].path.partition(".")
+            if local not in variables.get(child, {}):
+                raise ValueError(f"{quantity.path} needs {child}.{local}, which the {child} FMU does not expose")
+            sources[s] = (child, local)
+        outputs[quantity.name] = (expression, sources)
+    return outputs

@@ -1,0 +1,176 @@
+"""The study's drilling systems written directly as Newton's second law, numpy only.
+
+Independent of the equation blocks and the FMUs: the state is the position (from static
+equilibrium, +down) and velocity of each body; every element's deflection is its static
+deflection plus the difference of the positions at its ends. Only the constitutive laws of
+:mod:`pvard_cosim.physics` are shared.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..physics import (SPRINGS, DrillString, SpringStack, formation_stiffness, friction_direction, lab_damping,
+                       spring, weight_on_bit)
+from ..physics.checks import check_count, check_range
+from ..physics.rig import (FORMATION_DAMPING_RATIO, LDS_RUBBERS, LDS_STROKE_LIMIT, LDS_TOP_MASS, LOWER_BODY_MASS,
+                           SDS_RUBBERS, damping_coefficient)
+from ..physics.stack import FRICTION_RATE
+from ..physics.units import G
+
+DEFAULTS = {
+    "RigidSDS": {"plates": 2, "amplitude": 0.5e-3, "rpm": 200.0},
+    "CompliantSDS": {"I": 20, "J": 1, "plates": 2, "zeta": 0.15, "amplitude": 0.5e-3, "rpm": 200.0,
+                     "mu_e": 0.0, "mu_s": 0.0},
+    "CompliantLDS": {"spring": 3, "I": 20, "J": 2, "wob": 10e3, "zeta": 0.15, "amplitude": 0.5e-3, "rpm": 200.0,
+                     "mu_e": 0.0, "mu_s": 0.0},
+}
+
+
+def parameters_of(system, parameters):
+    """The defaults of ``system`` updated by ``parameters``; unknown names are refused."""
+    if system not in DEFAULTS:
+        raise ValueError(f"system {system!r} is not one of {sorted(DEFAULTS)}")
+    unknown = sorted(set(parameters or {}) - set(DEFAULTS[system]))
+    if unknown:
+        raise ValueError(f"{system} has no parameter {', '.join(unknown)}; it has {', '.join(DEFAULTS[system])}")
+    return {**DEFAULTS[system], **(parameters or {})}
+
+
+@dataclass
+class Rock:
+    amplitude: float
+    omega: float
+
+    def motion(self, t):
+        return self.amplitude * math.sin(self.omega * t), self.amplitude * self.omega * math.cos(self.omega * t)
+
+
+def rock_of(p):
+    amplitude = check_range("amplitude", p["amplitude"], 0.0)
+    return Rock(amplitude, 2 * math.pi * check_range("rpm", p["rpm"], 0.0) / 60)
+
+
+class Rigid:
+    """Top mass on the drill string, the bit (its one-third mass) on the formation (Figure 28).
+    State: x_top, x_bit, v_top, v_bit."""
+
+    def __init__(self, p):
+        self.rock = rock_of(p)
+        self.weight = weight_on_bit(p["plates"])
+        self.m_top, string = self.weight / G, DrillString.sds()
+        self.m_bit, self.k_string, self.d_string = string.lumped_mass, string.stiffness, string.damping
+        self.k_rock = formation_stiffness()
+        self.d_rock = damping_coefficient(FORMATION_DAMPING_RATIO, self.k_rock, self.m_bit)
+        self.string0 = self.weight / self.k_string
+        self.rock0 = (self.weight + self.m_bit * G) / self.k_rock
+        self.events = []
+
+    def forces(self, t, y):
+        x_top, x_bit, v_top, v_bit = y
+        s_rock, v_rock = self.rock.motion(t)
+        string = self.k_string * (self.string0 + x_top - x_bit) + self.d_string * (v_top - v_bit)
+        bit = self.k_rock * (self.rock0 + x_bit - s_rock) + self.d_rock * (v_bit - v_rock)
+        return string, bit
+
+    def rhs(self, t, y):
+        string, bit = self.forces(t, y)
+        return np.array([y[2], y[3], G - string / self.m_top, G + (string - bit) / self.m_bit])
+
+    def jacobian(self, t, y):
+        k, d, kr, dr, mt, mb = self.k_string, self.d_string, self.k_rock, self.d_rock, self.m_top, self.m_bit
+        return np.array([[0, 0, 1, 0], [0, 0, 0, 1],
+                         [-k / mt, k / mt, -d / mt, d / mt],
+                         [k / mb, -(k + kr) / mb, d / mb, -(d + dr) / mb]])
+
+    def outputs(self, t, y):
+        return {"x_top": y[0], "F_bit": self.forces(t, y)[1], "v_top": y[2]}
+
+    @property
+    def nominal(self):
+        return np.array([1e-3, 1e-3, 0.1, 0.1])
+
+
+class Compliant:
+    """Top mass - p-VARD (stack with rubber damper) - lower body - drill string - bit -
+    formation (Figure 29). State: x_top, x_lower, x_bit, v_top, v_lower, v_bit."""
+
+    def __init__(self, p, disc, top_load, top_mass, rubbers):
+        self.rock = rock_of(p)
+        self.stack = SpringStack(disc, p["I"], p["J"], p["mu_e"], p["mu_s"])
+        self.top_load, self.m_top, self.m_lower = top_load, top_mass, LOWER_BODY_MASS
+        self.delta0 = float(self.stack.static_deflection(top_load))
+        stiffness = float(self.stack.tangent_stiffness(self.delta0, 0.0))
+        self.b = lab_damping(p["zeta"], stiffness, top_mass, rubbers)  # eq. xii at the static point
+        string = DrillString.sds()
+        self.m_bit, self.k_string, self.d_string = string.lumped_mass, string.stiffness, string.damping
+        self.k_rock = formation_stiffness()
+        self.d_rock = damping_coefficient(FORMATION_DAMPING_RATIO, self.k_rock, self.m_bit)
+        self.string0 = (top_load + self.m_lower * G) / self.k_string
+        self.rock0 = (top_load + (self.m_lower + self.m_bit) * G) / self.k_rock
+        self.events = [lambda t, y: self.delta0 + y[0] - y[1],                        # stack lifts off
+                       lambda t, y: self.delta0 + y[0] - y[1] - self.stack.stroke]    # stack flat
+
+    def forces(self, t, y):
+        x_top, x_lower, x_bit, v_top, v_lower, v_bit = y
+        s_rock, v_rock = self.rock.motion(t)
+        delta, rate = self.delta0 + x_top - x_lower, v_top - v_lower
+        tool = float(self.stack.load(delta, friction_direction(rate))) + self.b * rate
+        string = self.k_string * (self.string0 + x_lower - x_bit) + self.d_string * (v_lower - v_bit)
+        bit = self.k_rock * (self.rock0 + x_bit - s_rock) + self.d_rock * (v_bit - v_rock)
+        return tool, string, bit
+
+    def rhs(self, t, y):
+        tool, string, bit = self.forces(t, y)
+        push = self.top_load - self.m_top * G  # the LDS cylinders; 0 on the SDS
+        return np.array([y[3], y[4], y[5],
+                         G + (push - tool) / self.m_top,
+                         G + (tool - string) / self.m_lower,
+                         G + (string - bit) / self.m_bit])
+
+    def jacobian(self, t, y):
+        delta, rate = self.delta0 + y[0] - y[1], y[3] - y[4]
+        direction = friction_direction(rate)
+        k = float(self.stack.tangent_stiffness(delta, direction))
+        friction = float(self.stack.load(delta, 1.0) - self.stack.load(delta, 0.0))  # the load's slope in direction
+        d = self.b + friction * (1 - direction**2) / FRICTION_RATE
+        ks, ds, kr, dr = self.k_string, self.d_string, self.k_rock, self.d_rock
+        mt, ml, mb = self.m_top, self.m_lower, self.m_bit
+        jac = np.zeros((6, 6))
+        jac[0:3, 3:6] = np.eye(3)
+        jac[3, :] = [-k / mt, k / mt, 0, -d / mt, d / mt, 0]
+        jac[4, :] = [k / ml, -(k + ks) / ml, ks / ml, d / ml, -(d + ds) / ml, ds / ml]
+        jac[5, :] = [0, ks / mb, -(ks + kr) / mb, 0, ds / mb, -(ds + dr) / mb]
+        return jac
+
+    def outputs(self, t, y):
+        tool, string, bit = self.forces(t, y)
+        delta = self.delta0 + y[0] - y[1]
+        return {"x_top": y[0], "delta_stack": delta, "F_bit": bit, "v_top": y[3]}
+
+    @property
+    def nominal(self):
+        return np.array([1e-3, 1e-3, 1e-3, 0.1, 0.1, 0.1])
+
+
+class LDS(Compliant):
+    def outputs(self, t, y):
+        values = super().outputs(t, y)
+        values["stroke_used"] = values["delta_stack"] / LDS_STROKE_LIMIT
+        return values
+
+
+def make(system, parameters=None):
+    """The equations of ``system`` with ``parameters`` (the FMU's top-level names)."""
+    p = parameters_of(system, parameters)
+    if system == "RigidSDS":
+        return Rigid(p)
+    if system == "CompliantSDS":
+        weight = weight_on_bit(p["plates"])
+        return Compliant(p, spring("9712K86"), weight, weight / G, SDS_RUBBERS)
+    number = check_count("spring", p["spring"])
+    if number > 4:
+        raise ValueError(f"spring = {number} is outside the allowed range [1, 4] (Table 6)")
+    wob = check_range("wob", p["wob"], 0.0, 100e3)
+    return LDS(p, SPRINGS[f"LDS-{number}"], wob, LDS_TOP_MASS, LDS_RUBBERS)

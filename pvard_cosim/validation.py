@@ -1,0 +1,139 @@
+"""Validation: every system x master x step against the reference ODE, as a report.
+
+Metrics per run, on the reference's output grid: max and RMS error of x_top, delta_stack and
+F_bit, relative to the reference's range of that output; the error of the amplitude over the
+last second (half the range of x_top there); the observed convergence order between steps;
+and the cost (macro steps, rejected steps, fmi2DoStep calls, wall time).
+"""
+
+import math
+import time as clock
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import reference
+from .master import MASTERS, Diverged, cosimulate
+
+STEPS = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 4e-3)
+OUTPUTS = ("x_top", "delta_stack", "F_bit")
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    system: str
+    parameters: dict = field(default_factory=dict)
+    stop_time: float = 3.0
+    target: float = None      # allowed amplitude error (relative) ...
+    target_step: float = None  # ... at this step
+    target_masters: tuple = ()
+
+
+CASES = (
+    Case("compliant", "CompliantSDS", {}, 3.0, 0.01, 1e-3, ("gauss-seidel", "iterative", "adaptive")),
+    # the study's flat-stack case: the stack reaches flat at the crests of the response
+    Case("flat stack", "CompliantSDS", {"amplitude": 2e-3}, 3.0, 0.02, 1e-3, ("iterative", "adaptive")),
+    Case("rigid", "RigidSDS", {}, 1.0, 0.01, 1e-4, ("iterative", "adaptive")),
+    Case("LDS", "CompliantLDS", {}, 3.0, 0.01, 1e-3, ("iterative", "adaptive")),
+)
+
+
+def amplitude(frame, since):
+    late = frame["time"] >= since
+    return float(np.ptp(frame.loc[late, "x_top"])) / 2
+
+
+def compare(run, ref, window):
+    row = {}
+    for output in OUTPUTS:
+        if output not in ref:
+            continue
+        span = float(np.ptp(ref[output])) or 1.0
+        error = np.interp(ref["time"], run["time"], run[output]) - ref[output]
+        row[f"{output}_max"] = float(np.max(np.abs(error))) / span
+        row[f"{output}_rms"] = float(np.sqrt(np.mean(error**2))) / span
+    since = ref["time"].iloc[-1] - window
+    row["amplitude_error"] = abs(amplitude(run, since) - amplitude(ref, since)) / amplitude(ref, since)
+    return row
+
+
+def run_case(case, steps=STEPS, masters=tuple(MASTERS), progress=print):
+    started = clock.perf_counter()
+    ref = reference.solve(case.system, stop_time=case.stop_time, parameters=case.parameters)
+    progress(f"{case.name}: reference in {clock.perf_counter() - started:.1f} s")
+    rows = []
+    for master in masters:
+        for step in steps:
+            row = {"case": case.name, "system": case.system, "master": master, "step": step}
+            try:
+                run = cosimulate(case.system, master=master, step=step, stop_time=case.stop_time,
+                                 parameters=case.parameters)
+                row.update(compare(run, ref, window=min(1.0, case.stop_time / 3)))
+                row.update({k: run.attrs["master"][k] for k in ("steps", "rejected", "do_steps", "wall_time")})
+                row["status"] = "ok"
+            except Diverged as error:
+                row["status"] = f"diverged: {error}"
+            progress(f"  {master:12s} H = {step:g} s: {row.get('amplitude_error', math.nan):.2e} ({row['status'][:60]})")
+            rows.append(row)
+    table = pd.DataFrame(rows)
+    table["order"] = table.groupby("master", group_keys=False).apply(_orders, include_groups=False)
+    return table
+
+
+def _orders(group):
+    """Observed order between successive steps: log(e2/e1)/log(h2/h1) of the x_top max error."""
+    error, step = group.get("x_top_max", pd.Series(np.nan, index=group.index)), group["step"]
+    return np.log(error / error.shift(1)) / np.log(step / step.shift(1))
+
+
+def report(tables, out):
+    """validation.md, validation.csv and one error-vs-step plot per case, in ``out``."""
+    from . import plots
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    table = pd.concat(tables, ignore_index=True)
+    table.to_csv(out / "validation.csv", index=False)
+    lines = ["# Co-simulation against the reference ODE", "",
+             "Errors are relative to the reference's range of each output; `amplitude` is the error of "
+             "half the range of x_top over the last second; `order` the observed convergence order of the "
+             "x_top error between successive steps.", ""]
+    for case in CASES:
+        part = table[table["case"] == case.name]
+        if part.empty:
+            continue
+        lines += [f"## {case.name} ({case.system}, {case.parameters or 'defaults'}, {case.stop_time:g} s)", "",
+                  "| master | step [s] | x_top max | delta_stack max | F_bit max | amplitude | order | steps | rejected | wall [s] | status |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for _, r in part.iterrows():
+            cells = [r["master"], f"{r['step']:g}"] + [_number(r.get(k)) for k in
+                     ("x_top_max", "delta_stack_max", "F_bit_max", "amplitude_error", "order")]
+            cells += [_count(r.get("steps")), _count(r.get("rejected")), _number(r.get("wall_time"), ".2f"),
+                      r["status"] if r["status"] == "ok" else "**" + r["status"] + "**"]
+            lines.append("| " + " | ".join(cells) + " |")
+        lines += ["", _target_line(case, part), ""]
+        plots.validation_errors(part, out / f"validation_{case.name.replace(' ', '_')}.png", case.name)
+    (out / "validation.md").write_text("\n".join(lines) + "\n")
+    return out / "validation.md"
+
+
+def _target_line(case, part):
+    at = part[(part["step"] == case.target_step) & part["master"].isin(case.target_masters) & (part["status"] == "ok")]
+    if at.empty:
+        return f"Target (amplitude within {case.target:.0%} at H = {case.target_step:g} s): not run."
+    best = at.loc[at["amplitude_error"].idxmin()]
+    met = best["amplitude_error"] <= case.target
+    return (f"Target: amplitude within {case.target:.0%} at H = {case.target_step:g} s with "
+            f"{' or '.join(case.target_masters)}: **{'met' if met else 'NOT met'}** "
+            f"({best['master']}: {best['amplitude_error']:.2%}).")
+
+
+def _number(value, spec=".2e"):
+    return "" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, spec)
+
+
+def _count(value):
+    return "" if value is None or (isinstance(value, float) and math.isnan(value)) else str(int(value))

@@ -1,0 +1,116 @@
+"""Co-simulation masters: the coupling derived from the model, consistent start, convergence to
+the reference, divergence reported, SSP export run by libcosim."""
+
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+
+from fmu_helpers import fmu_path
+from pvard_cosim import cosimulate, reference
+from pvard_cosim.archives import check_members
+from pvard_cosim.master import Diverged, export_ssp, plan
+
+
+def test_the_coupling_comes_from_the_connections_and_the_causality():
+    links = {(l.source, l.output, l.target, l.input, l.sign) for l in plan("CompliantSDS").links}
+    assert links == {
+        ("top", "flange_b.v", "pvard", "flange_a.v", 1.0), ("pvard", "flange_a.f", "top", "flange_b.f", -1.0),
+        ("drill", "flange_a.v", "pvard", "flange_b.v", 1.0), ("pvard", "flange_b.f", "drill", "flange_a.f", -1.0),
+        ("rock", "flange.v", "drill", "flange_b.v", 1.0), ("drill", "flange_b.f", "rock", "flange.f", -1.0),
+    }
+
+
+def test_component_parameters_follow_the_system_bindings():
+    parameters = plan("CompliantSDS", {"plates": 5, "I": 12}).parameters
+    weight = 831.3 + 5 * 148.7
+    assert parameters["top"]["plates"] == 5
+    assert parameters["pvard"]["I"] == 12 and parameters["pvard"]["static_load"] == pytest.approx(weight)
+    assert parameters["drill"]["static_load"] == pytest.approx(weight)
+
+
+def test_co_simulation_starts_where_the_system_fmu_starts():
+    first = cosimulate("CompliantSDS", master="jacobi", step=1e-3, stop_time=1e-3).iloc[0]
+    monolithic = simulate_fmu(str(fmu_path("CompliantSDS")), stop_time=1e-3, output=["x_top", "delta_stack", "F_bit"])
+    for name in ("x_top", "delta_stack", "F_bit"):
+        assert first[name] == pytest.approx(monolithic[name][0], rel=1e-12, abs=1e-15)
+
+
+@pytest.fixture(scope="module")
+def compliant_reference():
+    return reference.solve("CompliantSDS", stop_time=1.0)
+
+
+def error(run, ref, output="x_top"):
+    return np.max(np.abs(np.interp(ref["time"], run["time"], run[output]) - ref[output])) / np.ptp(ref[output])
+
+
+@pytest.mark.parametrize("master", ["jacobi", "gauss-seidel"])
+def test_fixed_step_masters_converge_at_first_order(master, compliant_reference):
+    # inputs held over a step: the coupling error is O(H); halving H must about halve it
+    coarse, fine = (error(cosimulate("CompliantSDS", master=master, step=h, stop_time=1.0), compliant_reference)
+                    for h in (4e-4, 2e-4))
+    order = np.log2(coarse / fine)
+    assert 0.8 <= order <= 1.3
+
+
+def test_iterative_master_meets_the_one_percent_target_at_one_millisecond(compliant_reference):
+    run = cosimulate("CompliantSDS", master="iterative", step=1e-3, stop_time=1.0)
+    assert error(run, compliant_reference) < 0.01
+    assert run.attrs["master"]["rejected"] > 0  # it did roll back and iterate
+
+
+def test_adaptive_master_rejects_and_recovers_in_the_flat_stack_case():
+    run = cosimulate("CompliantSDS", master="adaptive", step=1e-3, stop_time=1.2, parameters={"amplitude": 2e-3},
+                     tolerance=1e-4)
+    ref = reference.solve("CompliantSDS", stop_time=1.2, parameters={"amplitude": 2e-3})
+    assert ref["delta_stack"].max() > 24.38e-3  # the stack does go flat (I h = 20 x 1.219 mm)
+    assert run.attrs["master"]["rejected"] > 0
+    assert error(run, ref) < 0.02
+
+
+def test_a_blow_up_raises_with_the_time_and_the_interface():
+    with pytest.raises(Diverged, match=r"diverged at t = [\d.]+ s on the interface \w+\.flange_\w <-> \w+\.flange"):
+        cosimulate("CompliantSDS", master="jacobi", step=1e-3, stop_time=3.0, extrapolation="derivative")
+
+
+@pytest.mark.parametrize("options, message", [
+    ({"master": "euler"}, "master 'euler' is not one of"),
+    ({"step": 0.0}, "step = 0.0 must be > 0 s"),
+    ({"parameters": {"speed": 1.0}}, "CompliantSDS has no parameter speed"),
+])
+def test_bad_requests_are_refused(options, message):
+    with pytest.raises(ValueError, match=message):
+        cosimulate("CompliantSDS", stop_time=0.1, **options)
+
+
+def test_libcosim_runs_the_exported_ssp_like_our_jacobi_master(tmp_path):
+    from fmpy import read_model_description
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.WARNING)
+    step, steps = 1e-4, 3000
+    path = export_ssp("CompliantSDS", tmp_path / "CompliantSDS.ssp", {"amplitude": 1e-3})
+    execution = CosimExecution.from_ssp_file(ssp_path=str(path), step_size=int(step * 1e9))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer=observer)
+    top = execution.slave_index_from_instance_name("top")
+    s = {v.name: v.valueReference for v in read_model_description(str(fmu_path("TopDrive"))).modelVariables}["s"]
+    x_top = []
+    for _ in range(steps):
+        execution.step(step_count=1)
+        x_top.append(observer.last_real_values(slave_index=top, variable_references=[s])[0])
+    ours = cosimulate("CompliantSDS", master="jacobi", step=step, stop_time=steps * step, parameters={"amplitude": 1e-3})
+    np.testing.assert_allclose(x_top, ours["x_top"].to_numpy()[1:], rtol=0, atol=1e-12 * np.ptp(ours["x_top"]))
+
+
+def test_archives_with_paths_outside_their_folder_are_refused(tmp_path):
+    bad = tmp_path / "bad.fmu"
+    with zipfile.ZipFile(bad, "w") as archive:
+        archive.writestr("modelDescription.xml", "<x/>")
+        archive.writestr("../../etc/evil", "boom")
+    with pytest.raises(ValueError, match=r"entry '../../etc/evil' would be unpacked outside its folder"):
+        check_members(bad)

@@ -24,9 +24,10 @@ COMPONENTS = {
     "DrillString": FmuSpec("DrillString", lambda: DrillString("DrillString"),
                            {"flange_a": VELOCITY_OUT, "flange_b": FORCE_OUT}),
     "BitRock": FmuSpec("BitRock", lambda: BitRock("BitRock"), {"flange": VELOCITY_OUT}),
-    # the rigid string (no p-VARD lower body) and the LDS's own top drive and tool
+    # the rigid string (no p-VARD lower body: its top is the string's spring, so it answers a
+    # force to the top drive's velocity) and the LDS's own top drive and tool
     "RigidDrillString": FmuSpec("RigidDrillString", lambda: DrillString("RigidDrillString", lower_body_mass=None),
-                                {"flange_a": VELOCITY_OUT, "flange_b": FORCE_OUT}),
+                                {"flange_a": FORCE_OUT, "flange_b": FORCE_OUT}),
     "PneumaticTopDrive": FmuSpec("PneumaticTopDrive", lambda: PneumaticTopDrive("PneumaticTopDrive"),
                                  {"flange_b": VELOCITY_OUT}),
     "LDSPVARDTool": FmuSpec("LDSPVARDTool", lambda: PVARDTool("LDSPVARDTool", None, J=2, rubbers=LDS_RUBBERS),

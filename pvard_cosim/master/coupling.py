@@ -91,18 +91,25 @@ def _links(root, variables):
 
 
 def _outputs(root, flat, variables):
-    """System output -> (expression, {symbol: (child, FMU variable)}) from its output equation."""
+    """System output -> (expression, {symbol: (child, FMU variable)}) from its output equation
+    (``out - expression = 0``), other system outputs in it substituted."""
+    import sympy as sp
+
+    mine = [s for s, q in flat.quantities.items() if q.owner is root and flat.kinds[s] == "output"]
+    defined = {}
+    for symbol in mine:
+        (residual,) = [eq for eq in root.equations if sp.diff(eq, symbol) == 1]
+        defined[symbol] = symbol - residual
     outputs = {}
-    for symbol, quantity in flat.quantities.items():
-        if quantity.owner is not root or flat.kinds[symbol] != "output":
-            continue
-        (residual,) = [eq for eq in root.equations if symbol in eq.free_symbols]
-        expression = symbol - residual  # output equations read  out - expression = 0
+    for symbol in mine:
+        expression = defined[symbol]
+        while expression.free_symbols & set(defined):
+            expression = expression.xreplace(defined)
         sources = {}
         for s in expression.free_symbols:
             child, _, local = flat.quantities[s].path.partition(".")
             if local not in variables.get(child, {}):
-                raise ValueError(f"{quantity.path} needs {child}.{local}, which the {child} FMU does not expose")
+                raise ValueError(f"{flat.quantities[symbol].path} needs {child}.{local}, which the {child} FMU does not expose")
             sources[s] = (child, local)
-        outputs[quantity.name] = (expression, sources)
+        outputs[flat.quantities[symbol].name] = (expression, sources)
     return outputs

@@ -4,6 +4,8 @@ import argparse
 import sys
 from pathlib import Path
 
+import pandas as pd
+
 from . import plots, spring_curves
 from .physics import DiscSpring, SpringStack, spring
 from .physics.units import LENGTH_UNITS, length
@@ -58,15 +60,45 @@ def cmd_spring_curve(args):
 
 
 def cmd_study(args):
-    """The main job: every report the toolkit makes, into one folder."""
+    """The main job: the spring curves, the Figure 33 sweep co-simulated, a sample of its points
+    validated against the reference ODE, and a summary, into one folder."""
+    from . import sweep
+
     out = Path(args.out)
     lines = ["# pvard-cosim study report", "", "## Disc-spring curves (study Figures 20, 40-43)", ""]
     for number in spring_curves.FIGURES:
         csv, png = write_figure(number, out / "spring_curves")
         lines.append(f"- Figure {number}: `{png.relative_to(out)}`, data `{csv.relative_to(out)}`")
+    grid = {"zeta": list(STUDY_ZETAS), "rpm": [float(r) for r in range(0, 601, args.rpm_step)]}
+    table = sweep.run("CompliantSDS", grid, base={"I": 20, "J": 1, "amplitude": 0.5e-3}, master="iterative",
+                      step=STUDY_STEP, scheduler=args.scheduler, store=out / "figure33.csv", progress=True)
+    png = plots.sweep_figure(table, out / "figure33.png", "Figure 33: damping ratio (I = 20, J = 1, a = 0.5 mm)", "zeta")
+    lines += ["", "## Figure 33: top-displacement amplitude against rotary speed", "",
+              f"`{png.relative_to(out)}`, data `figure33.csv` (co-simulated: iterative master, H = {STUDY_STEP * 1e3:g} ms)", "",
+              "| zeta | resonance [rpm] | peak amplitude [mm] | stack flat at [rpm] | settled |", "|---|---|---|---|---|"]
+    for zeta, rows in table.groupby("zeta"):
+        peak = rows.loc[rows["x_top_amplitude"].idxmax()]
+        flat = ", ".join(f"{r:g}" for r in rows.loc[rows["flat"].astype(bool), "rpm"]) or "never"
+        lines.append(f"| {zeta:g} | {peak['rpm']:g} | {peak['x_top_amplitude'] * 1e3:.2f} | {flat} | "
+                     f"{int(rows['converged'].sum())}/{len(rows)} |")
+    sample = table[table["zeta"] == 0.15].nlargest(1, "x_top_amplitude")
+    sample = pd.concat([sample, table[(table["zeta"] == 0.15) & (table["rpm"].isin([100.0, 400.0]))]])
+    checked = sweep.run("CompliantSDS", {"zeta": [0.15], "rpm": sorted(sample["rpm"].unique())},
+                        base={"I": 20, "J": 1, "amplitude": 0.5e-3}, reference=True, progress=False)
+    lines += ["", "## Validation of a sample against the reference ODE", "",
+              "| zeta | rpm | co-simulated [mm] | reference [mm] | error |", "|---|---|---|---|---|"]
+    for _, ref in checked.iterrows():
+        cos = table[(table["zeta"] == 0.15) & (table["rpm"] == ref["rpm"])].iloc[0]
+        error = abs(cos["x_top_amplitude"] - ref["x_top_amplitude"]) / ref["x_top_amplitude"]
+        lines.append(f"| 0.15 | {ref['rpm']:g} | {cos['x_top_amplitude'] * 1e3:.3f} | "
+                     f"{ref['x_top_amplitude'] * 1e3:.3f} | {error:.2%} |")
     summary = out / "summary.md"
     summary.write_text("\n".join(lines) + "\n")
     print(summary)
+
+
+STUDY_ZETAS = (0.05, 0.1, 0.15, 0.3, 0.5, 1.0)
+STUDY_STEP = 2e-3  # the iterative master's amplitude error there is 0.15 % (validation.md)
 
 
 def cmd_build(args):
@@ -127,6 +159,48 @@ def cmd_validate(args):
     print(validation.report(tables, args.out))
 
 
+def cmd_sweep(args):
+    """A sweep from a TOML configuration: results CSV (resumable) and the study-style figure."""
+    from . import sweep
+    from .sweep.config import load
+
+    config = load(args.config)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    name = Path(args.config).stem
+    table = sweep.run(config["system"], config["grid"], base=config["base"], master=config["master"],
+                      step=config["step"], scheduler=args.scheduler, store=out / f"{name}.csv",
+                      reference=args.reference)
+    print(out / f"{name}.csv")
+    print(plots.sweep_figure(table, out / f"{name}.png", f"{config['system']} ({name})", config["curves"],
+                             config["panels"]))
+
+
+def cmd_modes(args):
+    """Natural frequencies of a system at static equilibrium."""
+    from .modes import modes
+
+    table = modes(args.system, dict(args.set or []))
+    print(table.to_string(index=False, float_format=lambda v: f"{v:.6g}"))
+
+
+def cmd_map(args):
+    """Operating map: where the stack goes flat, lifts off, exceeds the tool's stroke, or the bit
+    force goes negative, over a grid of two parameters."""
+    from . import sweep
+
+    import numpy as np
+
+    grid = {args.x: np.linspace(*args.x_range, args.points).tolist(), args.y: np.linspace(*args.y_range, args.points).tolist()}
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    name = f"map_{args.system}_{args.x}_{args.y}"
+    table = sweep.run(args.system, grid, base=dict(args.set or []), master=args.master, step=args.step,
+                      scheduler=args.scheduler, store=out / f"{name}.csv")
+    print(out / f"{name}.csv")
+    print(plots.operating_map(table, out / f"{name}.png", args.system, args.x, args.y))
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="pvard-cosim", description=__doc__)
     verbs = parser.add_subparsers(dest="verb", required=True)
@@ -173,8 +247,37 @@ def build_parser():
     validate.add_argument("--steps", type=float, nargs="+", help="communication steps [s]")
     validate.set_defaults(run=cmd_validate)
 
+    sweep = verbs.add_parser("sweep", help="a parameter sweep from a TOML configuration (see examples/)")
+    sweep.add_argument("config")
+    sweep.add_argument("--scheduler", help="'local' for a Dask LocalCluster, or a Dask scheduler address "
+                                           "(default: a local process pool)")
+    sweep.add_argument("--out", default="sweeps", help="output folder (default sweeps)")
+    sweep.add_argument("--reference", action="store_true", help="sweep the reference ODE instead")
+    sweep.set_defaults(run=cmd_sweep)
+
+    modes = verbs.add_parser("modes", help="natural frequencies at static equilibrium (linearisation)")
+    modes.add_argument("system", choices=["RigidSDS", "CompliantSDS", "CompliantLDS"])
+    modes.add_argument("--set", type=_assignment, action="append", metavar="NAME=VALUE", help="a parameter")
+    modes.set_defaults(run=cmd_modes)
+
+    operating = verbs.add_parser("map", help="operating map: flat stack, lift-off, over-stroke, bit bounce")
+    operating.add_argument("system", choices=["RigidSDS", "CompliantSDS", "CompliantLDS"])
+    operating.add_argument("--x", default="rpm")
+    operating.add_argument("--y", default="amplitude")
+    operating.add_argument("--x-range", type=float, nargs=2, default=(50.0, 600.0), metavar=("FROM", "TO"))
+    operating.add_argument("--y-range", type=float, nargs=2, default=(0.2e-3, 2e-3), metavar=("FROM", "TO"))
+    operating.add_argument("--points", type=int, default=12, help="per axis (default 12)")
+    operating.add_argument("--set", type=_assignment, action="append", metavar="NAME=VALUE", help="a parameter")
+    operating.add_argument("--master", choices=list(MASTERS), default="iterative")
+    operating.add_argument("--step", type=float, default=1e-3)
+    operating.add_argument("--scheduler")
+    operating.add_argument("--out", default="maps")
+    operating.set_defaults(run=cmd_map)
+
     study = verbs.add_parser("study", help="the main job: every report, into one folder")
     study.add_argument("--out", default="results", help="output folder (default results)")
+    study.add_argument("--rpm-step", type=int, default=30, help="rotary-speed spacing of the sweep (default 30 rpm)")
+    study.add_argument("--scheduler", help="as for sweep (default: a local process pool)")
     study.set_defaults(run=cmd_study)
     return parser
 

@@ -68,3 +68,58 @@ def time_series(frame, path, title):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def sweep_figure(table, path, title, curves=None, panels=None, x="rpm"):
+    """Top-displacement amplitude against ``x``, one curve per value of ``curves`` (one panel per
+    value of ``panels``); flat-stack points marked x, lift-off points o, unsettled points ?."""
+    panel_values = sorted(table[panels].unique()) if panels else [None]
+    fig, axes = plt.subplots(1, len(panel_values), figsize=(6.4 * len(panel_values), 4.6), squeeze=False)
+    for ax, panel in zip(axes[0], panel_values):
+        part = table if panel is None else table[table[panels] == panel]
+        groups = part.groupby(curves, sort=True) if curves else [(None, part)]
+        for value, rows in groups:
+            rows = rows.sort_values(x)
+            label = f"{curves} = {value:g}" if curves else None
+            line, = ax.plot(rows[x], rows["x_top_amplitude"] * 1e3, "-", label=label)
+            for flag, marker in (("flat", "x"), ("lift_off", "o")):
+                if flag in rows and rows[flag].any():
+                    marked = rows[rows[flag].astype(bool)]
+                    ax.plot(marked[x], marked["x_top_amplitude"] * 1e3, marker, color=line.get_color(),
+                            mfc="none", ms=7)
+        ax.set_xlabel(f"{x} [1/min]" if x == "rpm" else x)
+        ax.set_ylabel("top displacement amplitude [mm]")
+        ax.set_title(title if panel is None else f"{title}, {panels} = {panel:g}")
+        ax.grid(alpha=0.3)
+        if curves:
+            ax.legend(fontsize="small", title="x: stack flat, o: lift-off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def operating_map(table, path, system, x, y):
+    """Each grid point coloured by what happens there, worst first: over-stroke, flat stack,
+    bit bounce (negative bit force), stack lift-off, or none of these."""
+    import numpy as np
+
+    classes = [("over stroke", lambda r: r["stroke_used"] > 1), ("stack flat", lambda r: bool(r["flat"])),
+               ("bit bounce", lambda r: r["F_bit_min"] < 0), ("stack lift-off", lambda r: bool(r["lift_off"])),
+               ("safe", lambda r: True)]
+    colours = ["tab:red", "tab:orange", "tab:purple", "tab:blue", "tab:green"]
+    labels = [next(k for k, (_, test) in enumerate(classes) if test(row)) for _, row in table.iterrows()]
+    fig, ax = plt.subplots(figsize=(7, 5))
+    labels = np.array(labels)
+    for k, ((name, _), colour) in enumerate(zip(classes, colours)):
+        chosen = table[labels == k]
+        if len(chosen):
+            ax.scatter(chosen[x], chosen[y], c=colour, s=60, marker="s", label=name)
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.set_title(f"{system}: operating map")
+    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,24 @@
+"""Sweep configurations in TOML (see examples/): system, master, step, [base], [grid] with lists
+or {start, stop, num} ranges, and how to draw it (``curves``, optional ``panels``)."""
+
+import tomllib
+
+import numpy as np
+
+
+def load(path):
+    with open(path, "rb") as handle:
+        config = tomllib.load(handle)
+    if "system" not in config or "grid" not in config:
+        raise ValueError(f"{path}: a sweep configuration needs 'system' and a [grid] table")
+    grid = {}
+    for name, values in config["grid"].items():
+        if isinstance(values, dict):
+            try:
+                values = np.linspace(values["start"], values["stop"], int(values["num"])).tolist()
+            except KeyError as missing:
+                raise ValueError(f"{path}: grid.{name} range needs start, stop and num (missing {missing})") from None
+        grid[name] = values
+    return {"system": config["system"], "grid": grid, "base": config.get("base", {}),
+            "master": config.get("master", "gauss-seidel"), "step": float(config.get("step", 1e-3)),
+            "curves": config.get("curves"), "panels": config.get("panels")}

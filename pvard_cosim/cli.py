@@ -4,8 +4,6 @@ import argparse
 import sys
 from pathlib import Path
 
-import pandas as pd
-
 from . import plots, spring_curves
 from .physics import DiscSpring, SpringStack, spring
 from .physics.units import LENGTH_UNITS, length
@@ -81,9 +79,12 @@ def cmd_study(args):
         flat = ", ".join(f"{r:g}" for r in rows.loc[rows["flat"].astype(bool), "rpm"]) or "never"
         lines.append(f"| {zeta:g} | {peak['rpm']:g} | {peak['x_top_amplitude'] * 1e3:.2f} | {flat} | "
                      f"{int(rows['converged'].sum())}/{len(rows)} |")
-    sample = table[table["zeta"] == 0.15].nlargest(1, "x_top_amplitude")
-    sample = pd.concat([sample, table[(table["zeta"] == 0.15) & (table["rpm"].isin([100.0, 400.0]))]])
-    checked = sweep.run("CompliantSDS", {"zeta": [0.15], "rpm": sorted(sample["rpm"].unique())},
+    curve = table[table["zeta"] == 0.15]
+    speeds = curve["rpm"].to_numpy()
+    # the peak, and one speed each well below and well above it
+    sample = {float(curve.loc[curve["x_top_amplitude"].idxmax(), "rpm"])}
+    sample |= {float(speeds[abs(speeds - target).argmin()]) for target in (100.0, 450.0)}
+    checked = sweep.run("CompliantSDS", {"zeta": [0.15], "rpm": sorted(sample)},
                         base={"I": 20, "J": 1, "amplitude": 0.5e-3}, reference=True, progress=False)
     lines += ["", "## Validation of a sample against the reference ODE", "",
               "| zeta | rpm | co-simulated [mm] | reference [mm] | error |", "|---|---|---|---|---|"]
@@ -156,7 +157,11 @@ def cmd_validate(args):
     cases = [c for c in validation.CASES if not args.case or c.name in args.case]
     steps = args.steps or validation.STEPS
     tables = [validation.run_case(case, steps) for case in cases]
-    print(validation.report(tables, args.out))
+    report = validation.report(tables, args.out)
+    for line in report.read_text().splitlines():
+        if line.startswith("Target"):
+            print(line)
+    print(report)
 
 
 def cmd_sweep(args):
@@ -276,7 +281,7 @@ def build_parser():
 
     study = verbs.add_parser("study", help="the main job: every report, into one folder")
     study.add_argument("--out", default="results", help="output folder (default results)")
-    study.add_argument("--rpm-step", type=int, default=30, help="rotary-speed spacing of the sweep (default 30 rpm)")
+    study.add_argument("--rpm-step", type=int, default=40, help="rotary-speed spacing of the sweep (default 40 rpm)")
     study.add_argument("--scheduler", help="as for sweep (default: a local process pool)")
     study.set_defaults(run=cmd_study)
     return parser

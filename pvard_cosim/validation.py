@@ -30,13 +30,23 @@ class Case:
     target: float = None      # allowed amplitude error (relative) ...
     target_step: float = None  # ... at this step
     target_masters: tuple = ()
+    why: str = ""  # what makes the case hard, for the report
 
 
 CASES = (
     Case("compliant", "CompliantSDS", {}, 3.0, 0.01, 1e-3, ("gauss-seidel", "iterative", "adaptive")),
     # the study's flat-stack case: the stack reaches flat at the crests of the response
-    Case("flat stack", "CompliantSDS", {"amplitude": 2e-3}, 3.0, 0.02, 1e-3, ("iterative", "adaptive")),
-    Case("rigid", "RigidSDS", {}, 1.0, 0.01, 1e-4, ("iterative", "adaptive")),
+    Case("flat stack", "CompliantSDS", {"amplitude": 2e-3}, 3.0, 0.02, 1e-3, ("iterative", "adaptive"),
+         "At the crests the stack goes flat and its stiffness jumps from ~6e4 N/m to the string's 1.5e8 N/m "
+         "between the top mass (TopDrive FMU) and the 10 kg lower body (DrillString FMU): a 4000 rad/s mode "
+         "across an FMU boundary, which an explicit fixed-step exchange cannot follow unless H is far below "
+         "1/4000 s. Jacobi and Gauss-Seidel then return garbage or blow up; the iterative master (rollback "
+         "and repeat) and the adaptive one (error estimate, rollback, smaller steps through the flat phase) "
+         "do not."),
+    Case("rigid", "RigidSDS", {}, 1.0, 0.01, 1e-4, ("iterative", "adaptive"),
+         "Without the p-VARD the 115 kg top mass (TopDrive FMU) sits directly on the 1.5e8 N/m string "
+         "(RigidDrillString FMU): omega = 1060 rad/s across the boundary. Recommended: the adaptive master "
+         "(from H = 1 ms), or the monolithic RigidSDS FMU."),
     Case("LDS", "CompliantLDS", {}, 3.0, 0.01, 1e-3, ("iterative", "adaptive")),
 )
 
@@ -114,7 +124,12 @@ def report(tables, out):
             cells += [_count(r.get("steps")), _count(r.get("rejected")), _number(r.get("wall_time"), ".2f"),
                       r["status"] if r["status"] == "ok" else "**" + r["status"] + "**"]
             lines.append("| " + " | ".join(cells) + " |")
+        failing = sorted(set(part.loc[(part["status"] != "ok") | (part["amplitude_error"] > 0.1), "master"]))
         lines += ["", _target_line(case, part), ""]
+        if failing:
+            lines += [f"Fails here at some step (diverged, or amplitude off by more than 10 %): {', '.join(failing)}.", ""]
+        if case.why:
+            lines += [case.why, ""]
         plots.validation_errors(part, out / f"validation_{case.name.replace(' ', '_')}.png", case.name)
     (out / "validation.md").write_text("\n".join(lines) + "\n")
     return out / "validation.md"

@@ -18,7 +18,7 @@ from .metrics import steady_state
 from .store import Store, key
 
 MIN_TIME, MIN_CYCLES, MAX_TIME = 3.0, 12, 40.0  # s, revolutions, s
-DECAYS = 7  # time constants of the slowest mode in the first run: its start decays to 1e-3
+DECAYS = 5  # time constants of the slowest mode in the first run: its start decays to 0.7 %
 
 
 def points_of(system, grid, base=None):

@@ -68,18 +68,18 @@ def cmd_study(args):
         csv, png = write_figure(number, out / "spring_curves")
         lines.append(f"- Figure {number}: `{png.relative_to(out)}`, data `{csv.relative_to(out)}`")
     grid = {"zeta": list(STUDY_ZETAS), "rpm": [float(r) for r in range(0, 601, args.rpm_step)]}
-    table = sweep.run("CompliantSDS", grid, base={"I": 20, "J": 1, "amplitude": 0.5e-3}, master="iterative",
+    table = sweep.run("CompliantSDS", grid, base={"I": 20, "J": 1, "amplitude": 0.5e-3}, master="adaptive",
                       step=STUDY_STEP, scheduler=args.scheduler, store=out / "figure33.csv", progress=True)
     png = plots.sweep_figure(table, out / "figure33.png", "Figure 33: damping ratio (I = 20, J = 1, a = 0.5 mm)", "zeta")
     lines += ["", "## Figure 33: top-displacement amplitude against rotary speed", "",
-              f"`{png.relative_to(out)}`, data `figure33.csv` (co-simulated: iterative master, H = {STUDY_STEP * 1e3:g} ms)", "",
+              f"`{png.relative_to(out)}`, data `figure33.csv` (co-simulated: adaptive master, H <= {STUDY_STEP * 1e3:g} ms)", "",
               "| zeta | resonance [rpm] | peak amplitude [mm] | stack flat at [rpm] | settled |", "|---|---|---|---|---|"]
     for zeta, rows in table.groupby("zeta"):
         peak = rows.loc[rows["x_top_amplitude"].idxmax()]
         flat = ", ".join(f"{r:g}" for r in rows.loc[rows["flat"].astype(bool), "rpm"]) or "never"
         lines.append(f"| {zeta:g} | {peak['rpm']:g} | {peak['x_top_amplitude'] * 1e3:.2f} | {flat} | "
                      f"{int(rows['converged'].sum())}/{len(rows)} |")
-    curve = table[table["zeta"] == 0.15]
+    curve = table[(table["zeta"] == 0.15) & (table["rpm"] > 0)]
     speeds = curve["rpm"].to_numpy()
     # the peak, and one speed each well below and well above it
     sample = {float(curve.loc[curve["x_top_amplitude"].idxmax(), "rpm"])}
@@ -99,7 +99,7 @@ def cmd_study(args):
 
 
 STUDY_ZETAS = (0.05, 0.1, 0.15, 0.3, 0.5, 1.0)
-STUDY_STEP = 2e-3  # the iterative master's amplitude error there is 0.15 % (validation.md)
+STUDY_STEP = 2e-3  # the adaptive master meets every target from this step (validation.md)
 
 
 def cmd_build(args):
@@ -281,7 +281,7 @@ def build_parser():
 
     study = verbs.add_parser("study", help="the main job: every report, into one folder")
     study.add_argument("--out", default="results", help="output folder (default results)")
-    study.add_argument("--rpm-step", type=int, default=40, help="rotary-speed spacing of the sweep (default 40 rpm)")
+    study.add_argument("--rpm-step", type=int, default=60, help="rotary-speed spacing of the sweep (default 60 rpm)")
     study.add_argument("--scheduler", help="as for sweep (default: a local process pool)")
     study.set_defaults(run=cmd_study)
     return parser

@@ -36,8 +36,11 @@ def test_bad_dimensions_exit_with_the_message(tmp_path, capsys):
 
 
 def test_study_writes_every_figure_and_a_summary(tmp_path):
-    assert main(["study", "--out", str(tmp_path)]) == 0
+    # the main job on a coarse speed grid (0 and 600 rpm): the same steps, a fraction of the cost
+    assert main(["study", "--out", str(tmp_path), "--rpm-step", "600"]) == 0
     summary = (tmp_path / "summary.md").read_text()
     for number in (20, 40, 41, 42, 43):
         assert (tmp_path / "spring_curves" / f"figure_{number}.png").exists()
         assert f"Figure {number}" in summary
+    assert (tmp_path / "figure33.png").exists() and (tmp_path / "figure33.csv").exists()
+    assert "| 0.15 | 600 |" in summary  # the sample validated against the reference

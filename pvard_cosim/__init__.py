@@ -7,22 +7,23 @@ from pathlib import Path
 __version__ = "0.1.0"
 
 
-def _models_from_a_source_checkout():
-    """Installed, ``models/`` is ``pvard_cosim/models`` (setuptools package-dir). Imported from a
-    source checkout instead (a Dask worker started in the repository, say), map ``models/`` beside
-    the package the same way."""
+def _map_from_a_source_checkout(name):
+    """Installed, ``models/`` and ``fmus/`` are ``pvard_cosim.models`` and ``pvard_cosim.fmus``
+    (setuptools package-dir). Imported from a source checkout instead (a Dask worker started in
+    the repository, say), map the folder beside the package the same way."""
     here = Path(__file__).resolve().parent
-    beside = here.parent / "models" / "__init__.py"
-    if (here / "models").is_dir() or not beside.exists() or "pvard_cosim.models" in sys.modules:
+    beside = here.parent / name / "__init__.py"
+    full = f"pvard_cosim.{name}"
+    if (here / name).is_dir() or not beside.exists() or full in sys.modules:
         return
-    spec = importlib.util.spec_from_file_location("pvard_cosim.models", beside,
-                                                  submodule_search_locations=[str(beside.parent)])
+    spec = importlib.util.spec_from_file_location(full, beside, submodule_search_locations=[str(beside.parent)])
     module = importlib.util.module_from_spec(spec)
-    sys.modules["pvard_cosim.models"] = module
+    sys.modules[full] = module
     spec.loader.exec_module(module)
 
 
-_models_from_a_source_checkout()
+for _folder in ("models", "fmus"):
+    _map_from_a_source_checkout(_folder)
 
 
 def cosimulate(system, **options):

@@ -5,6 +5,7 @@ parameter values of every component (the system's bindings evaluated), and where
 outputs come from (its output equations)."""
 
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 
 from fmpy import read_model_description
@@ -12,7 +13,7 @@ from fmpy import read_model_description
 from ..blocks import causalize, flatten
 from ..fmu.variables import default_values
 
-FMUS = Path(__file__).resolve().parents[2] / "fmus"
+FMUS = Path(str(resources.files("pvard_cosim.fmus")))
 
 
 @dataclass

@@ -8,6 +8,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
+def _save(fig, path):
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def spring_panels(table, path, title):
     """One subplot per panel of a :func:`~pvard_cosim.spring_curves.panels_table`: loading solid,
     unloading dashed (only where friction opens a loop), one colour per curve."""
@@ -30,10 +37,7 @@ def spring_panels(table, path, title):
     for ax in list(axes.flat)[len(panels):]:
         ax.set_visible(False)
     fig.suptitle(f"{title}\n(solid: loading, dashed: unloading)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def validation_errors(table, path, title):
@@ -48,10 +52,7 @@ def validation_errors(table, path, title):
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize="small")
     fig.suptitle(f"co-simulation vs reference: {title}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def time_series(frame, path, title):
@@ -64,10 +65,7 @@ def time_series(frame, path, title):
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def sweep_figure(table, path, title, curves=None, panels=None, x="rpm"):
@@ -93,10 +91,7 @@ def sweep_figure(table, path, title, curves=None, panels=None, x="rpm"):
         ax.grid(alpha=0.3)
         if curves:
             ax.legend(fontsize="small", title="x: stack flat, o: lift-off")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def operating_map(table, path, system, x, y):
@@ -119,7 +114,4 @@ def operating_map(table, path, system, x, y):
     ax.set_ylabel(y)
     ax.set_title(f"{system}: operating map")
     ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)

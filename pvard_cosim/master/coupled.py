@@ -120,7 +120,3 @@ class Coupled:
             values.update({(c, n): v for n, v in zip(names, reader())})
         return [values[key] for key in self.recorded]
 
-
-def scale_of(y, floor=1e-6):
-    return np.maximum(np.abs(y), floor)
-

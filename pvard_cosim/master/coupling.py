@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+import sympy as sp
 from fmpy import read_model_description
 
 from ..blocks import causalize, flatten
@@ -94,8 +95,6 @@ def _links(root, variables):
 def _outputs(root, flat, variables):
     """System output -> (expression, {symbol: (child, FMU variable)}) from its output equation
     (``out - expression = 0``), other system outputs in it substituted."""
-    import sympy as sp
-
     mine = [s for s, q in flat.quantities.items() if q.owner is root and flat.kinds[s] == "output"]
     defined = {}
     for symbol in mine:

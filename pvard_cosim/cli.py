@@ -61,6 +61,7 @@ def cmd_study(args):
     """The main job: the spring curves, the Figure 33 sweep co-simulated, a sample of its points
     validated against the reference ODE, and a summary, into one folder."""
     from . import sweep
+    from .modes import modes
 
     out = Path(args.out)
     lines = ["# pvard-cosim study report", "", "## Disc-spring curves (study Figures 20, 40-43)", ""]
@@ -68,17 +69,24 @@ def cmd_study(args):
         csv, png = write_figure(number, out / "spring_curves")
         lines.append(f"- Figure {number}: `{png.relative_to(out)}`, data `{csv.relative_to(out)}`")
     grid = {"zeta": list(STUDY_ZETAS), "rpm": [float(r) for r in range(0, 601, args.rpm_step)]}
-    table = sweep.run("CompliantSDS", grid, base={"I": 20, "J": 1, "amplitude": 0.5e-3}, master="adaptive",
-                      step=STUDY_STEP, scheduler=args.scheduler, store=out / "figure33.csv", progress=True)
-    png = plots.sweep_figure(table, out / "figure33.png", "Figure 33: damping ratio (I = 20, J = 1, a = 0.5 mm)", "zeta")
+    base = {"I": 20, "J": 1, "amplitude": 0.5e-3}
+    table = sweep.run("CompliantSDS", grid, base=base, master=sweep.MASTER, step=sweep.STEP,
+                      scheduler=args.scheduler, store=out / "figure33.csv", progress=True)
+    png = plots.sweep_figure(table, out / "figure33.png", "Figure 33: damping ratio (I = 20, J = 1, a = 0.5 mm)", "zeta",
+                             system="CompliantSDS")
+    lowest = modes("CompliantSDS", base).iloc[0]
     lines += ["", "## Figure 33: top-displacement amplitude against rotary speed", "",
-              f"`{png.relative_to(out)}`, data `figure33.csv` (co-simulated: adaptive master, H <= {STUDY_STEP * 1e3:g} ms)", "",
-              "| zeta | resonance [rpm] | peak amplitude [mm] | stack flat at [rpm] | settled |", "|---|---|---|---|---|"]
+              f"`{png.relative_to(out)}`, data `figure33.csv` (co-simulated: {sweep.MASTER} master, "
+              f"H = {sweep.STEP * 1e3:g} ms). Lowest natural frequency at static equilibrium: "
+              f"{lowest['rpm']:.0f} rpm (its damping ratio is zeta / 3: three rubbers in series).", "",
+              "| zeta | resonance [rpm] | peak amplitude [mm] | stack flat at [rpm] | periodic | failed |",
+              "|---|---|---|---|---|---|"]
     for zeta, rows in table.groupby("zeta"):
         peak = rows.loc[rows["x_top_amplitude"].idxmax()]
         flat = ", ".join(f"{r:g}" for r in rows.loc[rows["flat"].astype(bool), "rpm"]) or "never"
+        failed = int((rows["error"].fillna("") != "").sum())
         lines.append(f"| {zeta:g} | {peak['rpm']:g} | {peak['x_top_amplitude'] * 1e3:.2f} | {flat} | "
-                     f"{int(rows['converged'].sum())}/{len(rows)} |")
+                     f"{int(rows['converged'].sum())}/{len(rows)} | {failed} |")
     curve = table[(table["zeta"] == 0.15) & (table["rpm"] > 0)]
     speeds = curve["rpm"].to_numpy()
     # the peak, and one speed each well below and well above it
@@ -99,7 +107,6 @@ def cmd_study(args):
 
 
 STUDY_ZETAS = (0.05, 0.1, 0.15, 0.3, 0.5, 1.0)
-STUDY_STEP = 2e-3  # the adaptive master meets every target from this step (validation.md)
 
 
 def cmd_build(args):
@@ -178,7 +185,7 @@ def cmd_sweep(args):
                       reference=args.reference)
     print(out / f"{name}.csv")
     print(plots.sweep_figure(table, out / f"{name}.png", f"{config['system']} ({name})", config["curves"],
-                             config["panels"]))
+                             config["panels"], system=config["system"]))
 
 
 def cmd_modes(args):
@@ -233,6 +240,7 @@ def build_parser():
     build.set_defaults(run=cmd_build)
 
     from .master import MASTERS
+    from .sweep import MASTER as SWEEP_MASTER, STEP as SWEEP_STEP
 
     simulate = verbs.add_parser("simulate", help="co-simulate a system's component FMUs into a CSV")
     simulate.add_argument("system", choices=["RigidSDS", "CompliantSDS", "CompliantLDS"])
@@ -273,8 +281,8 @@ def build_parser():
     operating.add_argument("--y-range", type=float, nargs=2, default=(0.2e-3, 2e-3), metavar=("FROM", "TO"))
     operating.add_argument("--points", type=int, default=12, help="per axis (default 12)")
     operating.add_argument("--set", type=_assignment, action="append", metavar="NAME=VALUE", help="a parameter")
-    operating.add_argument("--master", choices=list(MASTERS), default="iterative")
-    operating.add_argument("--step", type=float, default=1e-3)
+    operating.add_argument("--master", choices=list(MASTERS), default=SWEEP_MASTER)
+    operating.add_argument("--step", type=float, default=SWEEP_STEP)
     operating.add_argument("--scheduler")
     operating.add_argument("--out", default="maps")
     operating.set_defaults(run=cmd_map)

@@ -68,30 +68,51 @@ def time_series(frame, path, title):
     return _save(fig, path)
 
 
-def sweep_figure(table, path, title, curves=None, panels=None, x="rpm"):
+def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=None):
     """Top-displacement amplitude against ``x``, one curve per value of ``curves`` (one panel per
-    value of ``panels``); flat-stack points marked x, lift-off points o, unsettled points ?."""
+    value of ``panels``); flat-stack points marked x, lift-off points o, points that did not
+    settle to a periodic response +. With ``system`` and x = rpm, each curve's natural
+    frequencies (linearised at static equilibrium) are drawn as dotted lines in its colour."""
     panel_values = sorted(table[panels].unique()) if panels else [None]
     fig, axes = plt.subplots(1, len(panel_values), figsize=(6.4 * len(panel_values), 4.6), squeeze=False)
     for ax, panel in zip(axes[0], panel_values):
         part = table if panel is None else table[table[panels] == panel]
+        if "error" in part:
+            part = part[part["error"].fillna("") == ""]
         groups = part.groupby(curves, sort=True) if curves else [(None, part)]
         for value, rows in groups:
             rows = rows.sort_values(x)
             label = f"{curves} = {value:g}" if curves else None
             line, = ax.plot(rows[x], rows["x_top_amplitude"] * 1e3, "-", label=label)
-            for flag, marker in (("flat", "x"), ("lift_off", "o")):
-                if flag in rows and rows[flag].any():
-                    marked = rows[rows[flag].astype(bool)]
-                    ax.plot(marked[x], marked["x_top_amplitude"] * 1e3, marker, color=line.get_color(),
-                            mfc="none", ms=7)
+            unsettled = ~rows["converged"].astype(bool) if "converged" in rows else None
+            for marked, marker in ((rows["flat"].astype(bool), "x"), (rows["lift_off"].astype(bool), "o"),
+                                   (unsettled, "+")):
+                if marked is not None and marked.any():
+                    ax.plot(rows[x][marked], rows["x_top_amplitude"][marked] * 1e3, marker,
+                            color=line.get_color(), mfc="none", ms=7)
+            if system and x == "rpm":
+                for speed in _modal_speeds(system, rows, rows[x].max()):
+                    ax.axvline(speed, color=line.get_color(), ls=":", lw=1)
         ax.set_xlabel(f"{x} [1/min]" if x == "rpm" else x)
         ax.set_ylabel("top displacement amplitude [mm]")
         ax.set_title(title if panel is None else f"{title}, {panels} = {panel:g}")
         ax.grid(alpha=0.3)
         if curves:
-            ax.legend(fontsize="small", title="x: stack flat, o: lift-off")
+            ax.legend(fontsize="small", title="x flat, o lift-off, + unsettled\n: natural frequency")
     return _save(fig, path)
+
+
+def _modal_speeds(system, rows, top):
+    """The rotary speeds of the natural frequencies, up to ``top``, of the parameters ``rows``
+    share (their first row, rpm aside)."""
+    from .modes import modes
+    from .reference.systems import DEFAULTS
+
+    first = rows.iloc[0]
+    parameters = {n: first[n].item() if hasattr(first[n], "item") else first[n]
+                  for n in DEFAULTS[system] if n in rows and n != "rpm"}
+    speeds = modes(system, parameters)["rpm"]
+    return list(speeds[speeds <= top])
 
 
 def operating_map(table, path, system, x, y):

@@ -14,26 +14,40 @@ from .ssp import export_ssp
 
 
 def cosimulate(system, *, master="gauss-seidel", step=1e-3, stop_time, parameters=None, tolerance=None,
-               extrapolation=None):
+               extrapolation=None, until=None, every=None):
     """Co-simulate ``system``'s component FMUs; a DataFrame with ``time`` and the system outputs
     (``x_top``, ``delta_stack``, ``F_bit``, ...: the names and meaning of the system FMU). The run
-    is kept as ``result.attrs["master"]`` (counters: steps, rejected, do_steps, wall_time)."""
+    is kept as ``result.attrs["master"]`` (counters: steps, rejected, do_steps, wall_time).
+    With ``until(frame) -> bool``, checked every ``every`` seconds of simulated time, the run
+    ends at the first check that returns true (or at ``stop_time``)."""
     if master not in MASTERS:
         raise ValueError(f"master {master!r} is not one of {', '.join(MASTERS)}")
+    if until is not None and not (every or 0) > 0:
+        raise ValueError(f"every = {every} must be > 0 s when until is given")
     the_plan = plan(system, parameters)
     runner = MASTERS[master](the_plan, step, tolerance, extrapolation)
-    times, records = runner.run(stop_time)
-    columns = {"time": times}
-    recorded = runner.coupled.recorded
-    for name, (expression, sources) in the_plan.outputs.items():
-        symbols = list(sources)
-        function = sp.lambdify(symbols, expression, "numpy")
-        columns[name] = np.broadcast_to(function(*[records[:, recorded.index(sources[s])] for s in symbols]),
-                                        times.shape).astype(float)
-    result = pd.DataFrame(columns)
+    frame_of = _frames(the_plan, runner.coupled.recorded)
+    times, records = runner.run(stop_time, until and (lambda t, r: until(frame_of(t, r))), every)
+    result = frame_of(times, records)
     result.attrs["master"] = {"name": master, "step": step, "extrapolation": runner.extrapolation, "steps": runner.steps, "rejected": runner.rejected,
                               "do_steps": runner.do_steps, "wall_time": runner.wall_time}
     return result
+
+
+def _frames(the_plan, recorded):
+    """A function of (times, records) -> the DataFrame of the system outputs."""
+    functions = {}
+    for name, (expression, sources) in the_plan.outputs.items():
+        symbols = list(sources)
+        columns = [recorded.index(sources[s]) for s in symbols]
+        functions[name] = (sp.lambdify(symbols, expression, "numpy"), columns)
+
+    def frame_of(times, records):
+        columns = {"time": times}
+        for name, (function, indices) in functions.items():
+            columns[name] = np.broadcast_to(function(*[records[:, k] for k in indices]), times.shape).astype(float)
+        return pd.DataFrame(columns)
+    return frame_of
 
 
 __all__ = ["cosimulate", "Diverged", "export_ssp", "Master", "MASTERS", "plan"]

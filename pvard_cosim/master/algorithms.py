@@ -37,7 +37,9 @@ class Master:
         self.steps = self.rejected = self.do_steps = 0
         self.wall_time = 0.0
 
-    def run(self, stop_time):
+    def run(self, stop_time, until=None, every=None):
+        """Times and recorded outputs from 0 to ``stop_time``, or to the first check (every
+        ``every`` seconds of simulated time) at which ``until(times, records)`` is true."""
         if not stop_time > 0:
             raise ValueError(f"stop_time = {stop_time} must be > 0 s")
         started = clock.perf_counter()
@@ -45,12 +47,17 @@ class Master:
         self.y = c.start()
         times, records = [0.0], [c.record()]
         t, h = 0.0, self.step
+        check = every if until else np.inf
         while t < stop_time * (1 - 1e-12):
             taken, h = self.advance(t, min(h, stop_time - t))
             t += taken
             self.steps += 1
             times.append(t)
             records.append(c.record())
+            if t >= check:
+                if until(np.array(times), np.array(records)):
+                    break
+                check += every
         self.wall_time = clock.perf_counter() - started
         return np.array(times), np.array(records)
 
@@ -129,12 +136,15 @@ class GaussSeidel(Master):
 
 class Iterative(GaussSeidel):
     """Gauss-Seidel sweeps repeated from the saved FMU states (rollback) until the coupled
-    outputs at t + h stop changing: |change| <= tolerance * (|y| + floor), at most
-    ``max_iterations`` sweeps, each interpolating towards the previous sweep's outputs."""
+    outputs at t + h stop changing: |change| <= tolerance * (|y| + floor), default 1e-6. A step
+    whose iteration has not converged after ``max_iterations`` sweeps (the fixed point diverges
+    when the coupling is stiff over h, e.g. a flat stack) is rolled back and retried at half
+    the step; the step grows back by doubling up to ``step``."""
 
     name = "iterative"
     max_iterations = 30
     floor = 1e-6
+    min_step = 1e-9
 
     def advance(self, t, h):
         if not hasattr(self, "order"):
@@ -142,17 +152,21 @@ class Iterative(GaussSeidel):
         tolerance = self.tolerance or 1e-6
         c = self.coupled
         c.save()
-        y_new = self.sweep(t, h, self.order)
-        for _ in range(self.max_iterations):
+        while True:
+            y_new = self.sweep(t, h, self.order)
+            for _ in range(self.max_iterations):
+                c.restore()
+                self.rejected += 1
+                y_next = self.sweep(t, h, self.order, y_end=y_new)
+                change = np.max(np.abs(y_next - y_new) / (np.abs(y_next) + self.floor))
+                y_new = y_next
+                if change <= tolerance:
+                    self.finish(y_new)
+                    return h, min(self.step, 2 * h)
+            if h / 2 < self.min_step:
+                raise Diverged(f"iterative master: no fixed point down to a step of {h:g} s at t = {t:.6g} s")
             c.restore()
-            self.rejected += 1
-            y_next = self.sweep(t, h, self.order, y_end=y_new)
-            change = np.max(np.abs(y_next - y_new) / (np.abs(y_next) + self.floor))
-            y_new = y_next
-            if change <= tolerance:
-                break
-        self.finish(y_new)
-        return h, h
+            h /= 2
 
 
 class Adaptive(GaussSeidel):

@@ -16,38 +16,47 @@ ATOL = RTOL  # times each state's nominal magnitude
 SETTLE = 1e-7  # s
 
 
-def solve(system, *, stop_time, parameters=None, output_interval=1e-3, rtol=RTOL):
+def solve(system, *, stop_time, parameters=None, output_interval=1e-3, rtol=RTOL, until=None, every=None):
     """Simulate ``system`` ("RigidSDS", "CompliantSDS", "CompliantLDS") from static equilibrium.
 
     Returns a DataFrame with ``time, x_top, delta_stack, F_bit`` (no delta_stack for the rigid
     system), ``v_top``, and ``stroke_used`` for the LDS: the names and meaning of the FMUs.
-    The number of kinks crossed is ``result.attrs["events"]``.
+    The number of kinks crossed is ``result.attrs["events"]``. With ``until(frame) -> bool``,
+    checked every ``every`` seconds, the run ends at the first check that returns true.
     """
+    if until is not None and not (every or 0) > 0:
+        raise ValueError(f"every = {every} must be > 0 s when until is given")
     model = make(system, parameters)
     grid = np.arange(0.0, stop_time + output_interval / 2, output_interval)
     options = dict(method="Radau", jac=model.jacobian, rtol=rtol, atol=rtol * model.nominal, dense_output=True)
-    t, y, events, pieces = 0.0, np.zeros(len(model.nominal)), 0, []
+    t, y, events, rows = 0.0, np.zeros(len(model.nominal)), 0, []
+    check = min(every, stop_time) if until else stop_time
+
+    def sample(start, end, sol):
+        for ti in grid[(grid >= start) & (grid <= end)]:
+            if not rows or ti > rows[-1]["time"]:
+                rows.append({"time": ti, **model.outputs(ti, sol(ti))})
+
     while t < stop_time:
         crossings = []
         for event in model.events:
             crossing = lambda t, y, e=event: e(t, y)
             crossing.terminal, crossing.direction = True, -(np.sign(event(t, y)) or 1.0)
             crossings.append(crossing)
-        result = solve_ivp(model.rhs, (t, stop_time), y, events=crossings or None, **options)
+        result = solve_ivp(model.rhs, (t, check), y, events=crossings or None, **options)
         _check(system, result)
-        pieces.append((t, result.t[-1], result.sol))
+        sample(t, result.t[-1], result.sol)
         t, y = result.t[-1], result.y[:, -1]
         if result.status == 1 and t < stop_time:  # a kink: step past it without events
             events += 1
             result = solve_ivp(model.rhs, (t, min(t + SETTLE, stop_time)), y, **options)
             _check(system, result)
-            pieces.append((t, result.t[-1], result.sol))
+            sample(t, result.t[-1], result.sol)
             t, y = result.t[-1], result.y[:, -1]
-    rows = []
-    for start, end, sol in pieces:
-        for ti in grid[(grid >= start) & (grid <= end)]:
-            if not rows or ti > rows[-1]["time"]:
-                rows.append({"time": ti, **model.outputs(ti, sol(ti))})
+        if t >= check and t < stop_time:
+            if until(pd.DataFrame(rows)):
+                break
+            check = min(check + every, stop_time)
     frame = pd.DataFrame(rows)
     frame.attrs["events"] = events
     return frame

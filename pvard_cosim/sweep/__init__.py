@@ -14,12 +14,15 @@ import pandas as pd
 
 from ..modes import modes
 from ..reference.systems import DEFAULTS, make
-from .metrics import steady_state
+from .metrics import METRICS, settled_time, steady_state
 from .store import Store, key
 
 MIN_TIME, MIN_CYCLES, MAX_TIME = 3.0, 12, 40.0  # s, revolutions, s
-DECAYS = 5  # time constants of the slowest mode in the first run: its start decays to 0.7 %
-
+# No point counts as settled before this many time constants of its slowest mode: the start
+# (from rest) has then decayed to 0.7 %, and a slow beat cannot pass for steady state.
+DECAYS = 5
+CHECK_CYCLES = 4  # revolutions between steady-state checks
+MASTER, STEP = "iterative", 2e-3  # what the configs, the study and the maps use (validation.md)
 
 def points_of(system, grid, base=None):
     """The full factorial of ``grid`` over ``base`` and the defaults; refused before any work when
@@ -41,26 +44,32 @@ def points_of(system, grid, base=None):
 
 
 def simulate_point(system, point, master, step, use_reference):
-    """One point to periodic steady state: metrics, and the grid values."""
+    """One point run until periodic steady state (or ``MAX_TIME``): its metrics and grid values.
+    A run that fails (the co-simulation diverged, an FMU refused a step) gives a row with the
+    message in ``error`` and NaN metrics, so the rest of the sweep goes on."""
     from .. import cosimulate, reference
 
     parameters = {**DEFAULTS[system], **point}
     rpm, amplitude = float(parameters["rpm"]), float(parameters["amplitude"])
     period = 60.0 / rpm if rpm > 0 else MIN_TIME
     slowest = modes(system, point).iloc[0]
-    stop = min(MAX_TIME, max(MIN_TIME, MIN_CYCLES * period, DECAYS / (slowest["zeta"] * slowest["omega"])))
-    stroke = stroke_of(system, parameters)
-    while True:
+    earliest = min(MAX_TIME, max(MIN_TIME, MIN_CYCLES * period, DECAYS / (slowest["zeta"] * slowest["omega"])))
+    excited = rpm > 0 and amplitude != 0
+    stop = MAX_TIME if excited else MIN_TIME  # unexcited, it stays at its static equilibrium
+    check = dict(until=lambda frame: frame["time"].iloc[-1] >= earliest and not math.isnan(settled_time(frame, period)),
+                 every=CHECK_CYCLES * period) if excited else {}
+    try:
         if use_reference:
-            frame = reference.solve(system, stop_time=stop, parameters=point)
+            frame = reference.solve(system, stop_time=stop, parameters=point, **check)
         else:
-            frame = cosimulate(system, master=master, step=step, stop_time=stop, parameters=point)
-        if "delta_stack" not in frame:
-            frame["delta_stack"] = math.nan
-        metrics = steady_state(frame, rpm, amplitude, stroke)
-        if metrics["converged"] or stop >= MAX_TIME:
-            return {**point, **metrics, "point_key": key(point)}
-        stop = min(2 * stop, MAX_TIME)
+            frame = cosimulate(system, master=master, step=step, stop_time=stop, parameters=point, **check)
+    except RuntimeError as failure:
+        return {**point, **{m: math.nan for m in METRICS}, "converged": False, "flat": False, "lift_off": False,
+                "error": str(failure), "point_key": key(point)}
+    if "delta_stack" not in frame:
+        frame["delta_stack"] = math.nan
+    return {**point, **steady_state(frame, rpm, amplitude, stroke_of(system, parameters)), "error": "",
+            "point_key": key(point)}
 
 
 def stroke_of(system, parameters):

@@ -5,6 +5,8 @@ import tomllib
 
 import numpy as np
 
+from . import MASTER, STEP
+
 
 def load(path):
     with open(path, "rb") as handle:
@@ -20,5 +22,5 @@ def load(path):
                 raise ValueError(f"{path}: grid.{name} range needs start, stop and num (missing {missing})") from None
         grid[name] = values
     return {"system": config["system"], "grid": grid, "base": config.get("base", {}),
-            "master": config.get("master", "gauss-seidel"), "step": float(config.get("step", 1e-3)),
+            "master": config.get("master", MASTER), "step": float(config.get("step", STEP)),
             "curves": config.get("curves"), "panels": config.get("panels")}

@@ -1,6 +1,6 @@
 """Steady-state metrics of one run: periodic steady state is detected cycle by cycle (the
 top-displacement amplitude and mean change by less than ``SETTLE`` of the amplitude between
-successive revolutions), not assumed from the duration."""
+successive revolutions, for ``CYCLES_SETTLED`` revolutions), not assumed from the duration."""
 
 import math
 
@@ -8,19 +8,50 @@ import numpy as np
 
 SETTLE = 2e-3  # relative cycle-to-cycle change that counts as settled
 CYCLES_SETTLED = 3  # ... for this many successive revolutions
+METRICS = ("x_top_amplitude", "delta_stack_min", "delta_stack_max", "F_bit_min", "F_bit_mean", "F_bit_max",
+           "stroke_used", "energy_dissipated_per_cycle", "settled_time")  # the numbers of a row
 
 
 def cycles(frame, period):
-    """Index arrays of the whole revolutions in ``frame``."""
+    """Index arrays of the whole revolutions in ``frame`` (each includes both its ends)."""
     t = frame["time"].to_numpy()
     count = int(math.floor(t[-1] / period + 1e-9))
-    return [np.flatnonzero((t >= k * period - 1e-12) & (t <= (k + 1) * period + 1e-12)) for k in range(count)]
+    edges = np.arange(count + 1) * period
+    starts = np.searchsorted(t, edges[:-1] - 1e-12, side="left")
+    ends = np.searchsorted(t, edges[1:] + 1e-12, side="right")
+    return [np.arange(a, b) for a, b in zip(starts, ends)]
+
+
+def time_mean(values, t):
+    """The mean over time (samples may be uneven)."""
+    return float(np.trapezoid(values, t) / np.ptp(t)) if len(t) > 1 else float(values[0])
+
+
+def settled_time(frame, period):
+    """When the response became periodic: the start of the first of ``CYCLES_SETTLED``
+    successive revolution-to-revolution changes below ``SETTLE``; NaN if it has not."""
+    x, t = frame["x_top"].to_numpy(), frame["time"].to_numpy()
+    revolutions = cycles(frame, period)
+    if len(revolutions) < CYCLES_SETTLED + 1:
+        return math.nan
+    # amplitude and time-weighted mean per revolution (steps may be uneven)
+    stats = np.array([(np.ptp(x[r]) / 2, time_mean(x[r], t[r])) for r in revolutions])
+    scale = max(stats[-1, 0], 1e-12)
+    change = np.max(np.abs(np.diff(stats, axis=0)), axis=1) / scale
+    below = 0
+    for k, value in enumerate(change):
+        below = below + 1 if value < SETTLE else 0
+        if below >= CYCLES_SETTLED:
+            return (k - CYCLES_SETTLED + 2) * period
+    return math.nan
 
 
 def steady_state(frame, rpm, amplitude, stroke):
     """The metrics of the last revolution, and when the response settled (NaN and converged =
-    False when it did not within the run)."""
+    False when it did not within the run). ``flat`` and ``lift_off`` describe the steady state,
+    not the start-up (which the study's impulsive start exaggerates)."""
     x, delta, force = (frame[c].to_numpy() for c in ("x_top", "delta_stack", "F_bit"))
+    time = frame["time"].to_numpy()
     if rpm <= 0 or amplitude == 0:
         period, last, settled = None, np.arange(len(x)), 0.0
     else:
@@ -28,23 +59,17 @@ def steady_state(frame, rpm, amplitude, stroke):
         revolutions = cycles(frame, period)
         if len(revolutions) < CYCLES_SETTLED + 1:
             raise ValueError(f"the run covers {len(revolutions)} revolutions; at least {CYCLES_SETTLED + 1} are needed")
-        stats = np.array([(np.ptp(x[r]) / 2, np.mean(x[r])) for r in revolutions])
-        scale = max(stats[-1, 0], 1e-12)
-        change = np.max(np.abs(np.diff(stats, axis=0)), axis=1) / scale
-        settled_cycle = _first_run_below(change, SETTLE, CYCLES_SETTLED)
-        settled = math.nan if settled_cycle is None else (settled_cycle + 1) * period
+        settled = settled_time(frame, period)
         last = revolutions[-1]
-    time = frame["time"].to_numpy()
     metrics = {
         "x_top_amplitude": float(np.ptp(x[last]) / 2),
         "delta_stack_min": float(np.min(delta[last])), "delta_stack_max": float(np.max(delta[last])),
-        "F_bit_min": float(np.min(force[last])), "F_bit_mean": float(np.mean(force[last])),
+        "F_bit_min": float(np.min(force[last])), "F_bit_mean": time_mean(force[last], time[last]),
         "F_bit_max": float(np.max(force[last])),
         "stroke_used": float(np.max(delta[last]) / stroke),
         "settled_time": settled, "converged": bool(not math.isnan(settled)),
+        "flat": bool(np.max(delta[last]) >= stroke), "lift_off": bool(np.min(delta[last]) <= 0.0),
     }
-    metrics["flat"] = bool(np.max(delta) >= stroke)      # anywhere in the run
-    metrics["lift_off"] = bool(np.min(delta) <= 0.0)
     if period is None:
         metrics["energy_dissipated_per_cycle"] = 0.0
     else:
@@ -53,12 +78,3 @@ def steady_state(frame, rpm, amplitude, stroke):
         rock_velocity = amplitude * omega * np.cos(omega * time[last])
         metrics["energy_dissipated_per_cycle"] = float(np.trapezoid(-force[last] * rock_velocity, time[last]))
     return metrics
-
-
-def _first_run_below(values, limit, length):
-    run = 0
-    for k, value in enumerate(values):
-        run = run + 1 if value < limit else 0
-        if run >= length:
-            return k - length + 1
-    return None

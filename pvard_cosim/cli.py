@@ -60,6 +60,8 @@ def cmd_spring_curve(args):
 def cmd_study(args):
     """The main job: the spring curves, the Figure 33 sweep co-simulated, a sample of its points
     validated against the reference ODE, and a summary, into one folder."""
+    import pandas as pd
+
     from . import sweep
     from .modes import modes
 
@@ -70,8 +72,15 @@ def cmd_study(args):
         lines.append(f"- Figure {number}: `{png.relative_to(out)}`, data `{csv.relative_to(out)}`")
     grid = {"zeta": list(STUDY_ZETAS), "rpm": [float(r) for r in range(0, 601, args.rpm_step)]}
     base = {"I": 20, "J": 1, "amplitude": 0.5e-3}
-    table = sweep.run("CompliantSDS", grid, base=base, master=sweep.MASTER, step=sweep.STEP,
-                      scheduler=args.scheduler, store=out / "figure33.csv", progress=True)
+    options = dict(master=sweep.MASTER, step=sweep.STEP, scheduler=args.scheduler, store=out / "figure33.csv")
+    coarse = sweep.run("CompliantSDS", grid, base=base, **options)
+    # each curve's peak located to --refine rpm: up to three speeds either side of its coarse peak
+    offsets = [k * args.refine for k in (-3, -2, -1, 1, 2, 3) if 0 < abs(k) * args.refine < args.rpm_step / 2]
+    peaks = coarse.loc[coarse.groupby("zeta")["x_top_amplitude"].idxmax(), ["zeta", "rpm"]].values
+    refined = [{**base, "zeta": zeta, "rpm": float(peak + offset)} for zeta, peak in peaks for offset in offsets
+               if peak + offset > 0]
+    table = pd.concat([coarse, sweep.run_points("CompliantSDS", refined, **options)], ignore_index=True)
+    table = table.sort_values(["zeta", "rpm"]).reset_index(drop=True)
     png = plots.sweep_figure(table, out / "figure33.png", "Figure 33: damping ratio (I = 20, J = 1, a = 0.5 mm)", "zeta",
                              system="CompliantSDS")
     lowest = modes("CompliantSDS", base).iloc[0]
@@ -84,7 +93,7 @@ def cmd_study(args):
     for zeta, rows in table.groupby("zeta"):
         peak = rows.loc[rows["x_top_amplitude"].idxmax()]
         flat = ", ".join(f"{r:g}" for r in rows.loc[rows["flat"].astype(bool), "rpm"]) or "never"
-        failed = int((rows["error"].fillna("") != "").sum())
+        failed = int(sweep.failed(rows).sum())
         lines.append(f"| {zeta:g} | {peak['rpm']:g} | {peak['x_top_amplitude'] * 1e3:.2f} | {flat} | "
                      f"{int(rows['converged'].sum())}/{len(rows)} | {failed} |")
     curve = table[(table["zeta"] == 0.15) & (table["rpm"] > 0)]
@@ -172,7 +181,10 @@ def cmd_validate(args):
 
 
 def cmd_sweep(args):
-    """A sweep from a TOML configuration: results CSV (resumable) and the study-style figure."""
+    """A sweep from a TOML configuration: results CSV (resumable) and the study-style figure. With
+    a list of systems, each is swept over the same grid into its own CSV, and drawn together."""
+    import pandas as pd
+
     from . import sweep
     from .sweep.config import load
 
@@ -180,12 +192,16 @@ def cmd_sweep(args):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     name = Path(args.config).stem
-    table = sweep.run(config["system"], config["grid"], base=config["base"], master=config["master"],
-                      step=config["step"], scheduler=args.scheduler, store=out / f"{name}.csv",
-                      reference=args.reference)
-    print(out / f"{name}.csv")
-    print(plots.sweep_figure(table, out / f"{name}.png", f"{config['system']} ({name})", config["curves"],
-                             config["panels"], system=config["system"]))
+    systems = config["system"] if isinstance(config["system"], list) else [config["system"]]
+    tables = []
+    for system in systems:
+        store = out / (f"{name}.csv" if len(systems) == 1 else f"{name}_{system}.csv")
+        table = sweep.run(system, config["grid"], base=config["base"], master=config["master"], step=config["step"],
+                          scheduler=args.scheduler, store=store, reference=args.reference)
+        tables.append(table.assign(system=system))
+        print(store)
+    print(plots.sweep_figure(pd.concat(tables, ignore_index=True), out / f"{name}.png", f"{' vs '.join(systems)} ({name})",
+                             config["curves"], config["panels"], system=True))
 
 
 def cmd_modes(args):
@@ -206,7 +222,7 @@ def cmd_map(args):
     grid = {args.x: np.linspace(*args.x_range, args.points).tolist(), args.y: np.linspace(*args.y_range, args.points).tolist()}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    name = f"map_{args.system}_{args.x}_{args.y}"
+    name = "_".join(["map", args.system, args.x, args.y] + [f"{n}={v:g}" for n, v in args.set or []])
     table = sweep.run(args.system, grid, base=dict(args.set or []), master=args.master, step=args.step,
                       scheduler=args.scheduler, store=out / f"{name}.csv")
     print(out / f"{name}.csv")
@@ -290,6 +306,8 @@ def build_parser():
     study = verbs.add_parser("study", help="the main job: every report, into one folder")
     study.add_argument("--out", default="results", help="output folder (default results)")
     study.add_argument("--rpm-step", type=int, default=60, help="rotary-speed spacing of the sweep (default 60 rpm)")
+    study.add_argument("--refine", type=int, default=10,
+                       help="spacing of the extra speeds around each curve's peak (default 10 rpm; 0: none)")
     study.add_argument("--scheduler", help="as for sweep (default: a local process pool)")
     study.set_defaults(run=cmd_study)
     return parser

@@ -71,18 +71,21 @@ def time_series(frame, path, title):
 def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=None):
     """Top-displacement amplitude against ``x``, one curve per value of ``curves`` (one panel per
     value of ``panels``); flat-stack points marked x, lift-off points o, points that did not
-    settle to a periodic response +. With ``system`` and x = rpm, each curve's natural
-    frequencies (linearised at static equilibrium) are drawn as dotted lines in its colour."""
+    settle to a periodic response +. With ``system`` (a name, or True to read it from the table's
+    ``system`` column) and x = rpm, each curve's natural frequencies (linearised at static
+    equilibrium) are drawn as dotted lines in its colour."""
+    from .sweep import failed
+
     panel_values = sorted(table[panels].unique()) if panels else [None]
     fig, axes = plt.subplots(1, len(panel_values), figsize=(6.4 * len(panel_values), 4.6), squeeze=False)
     for ax, panel in zip(axes[0], panel_values):
         part = table if panel is None else table[table[panels] == panel]
         if "error" in part:
-            part = part[part["error"].fillna("") == ""]
+            part = part[~failed(part)]
         groups = part.groupby(curves, sort=True) if curves else [(None, part)]
         for value, rows in groups:
             rows = rows.sort_values(x)
-            label = f"{curves} = {value:g}" if curves else None
+            label = (f"{curves} = {value:g}" if not isinstance(value, str) else value) if curves else None
             line, = ax.plot(rows[x], rows["x_top_amplitude"] * 1e3, "-", label=label)
             unsettled = ~rows["converged"].astype(bool) if "converged" in rows else None
             for marked, marker in ((rows["flat"].astype(bool), "x"), (rows["lift_off"].astype(bool), "o"),
@@ -91,7 +94,8 @@ def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=N
                     ax.plot(rows[x][marked], rows["x_top_amplitude"][marked] * 1e3, marker,
                             color=line.get_color(), mfc="none", ms=7)
             if system and x == "rpm":
-                for speed in _modal_speeds(system, rows, rows[x].max()):
+                name = rows["system"].iloc[0] if system is True else system
+                for speed in _modal_speeds(name, rows, rows[x].max()):
                     ax.axvline(speed, color=line.get_color(), ls=":", lw=1)
         ax.set_xlabel(f"{x} [1/min]" if x == "rpm" else x)
         ax.set_ylabel("top displacement amplitude [mm]")

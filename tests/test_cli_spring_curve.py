@@ -37,7 +37,7 @@ def test_bad_dimensions_exit_with_the_message(tmp_path, capsys):
 
 def test_study_writes_every_figure_and_a_summary(tmp_path):
     # the main job on a coarse speed grid (0 and 600 rpm): the same steps, a fraction of the cost
-    assert main(["study", "--out", str(tmp_path), "--rpm-step", "600"]) == 0
+    assert main(["study", "--out", str(tmp_path), "--rpm-step", "600", "--refine", "0"]) == 0
     summary = (tmp_path / "summary.md").read_text()
     for number in (20, 40, 41, 42, 43):
         assert (tmp_path / "spring_curves" / f"figure_{number}.png").exists()

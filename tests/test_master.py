@@ -61,13 +61,28 @@ def test_iterative_master_meets_the_one_percent_target_at_one_millisecond(compli
     assert run.attrs["master"]["rejected"] > 0  # it did roll back and iterate
 
 
-def test_adaptive_master_rejects_and_recovers_in_the_flat_stack_case():
-    run = cosimulate("CompliantSDS", master="adaptive", step=1e-3, stop_time=1.2, parameters={"amplitude": 2e-3},
-                     tolerance=1e-4)
-    ref = reference.solve("CompliantSDS", stop_time=1.2, parameters={"amplitude": 2e-3})
+FLAT = {"amplitude": 2e-3}  # at 200 rpm the stack goes flat at the crests
+
+
+@pytest.fixture(scope="module")
+def flat_reference():
+    ref = reference.solve("CompliantSDS", stop_time=1.2, parameters=FLAT)
     assert ref["delta_stack"].max() > 24.38e-3  # the stack does go flat (I h = 20 x 1.219 mm)
+    return ref
+
+
+def test_adaptive_master_rejects_and_recovers_in_the_flat_stack_case(flat_reference):
+    run = cosimulate("CompliantSDS", master="adaptive", step=1e-3, stop_time=1.2, parameters=FLAT, tolerance=1e-4)
     assert run.attrs["master"]["rejected"] > 0
-    assert error(run, ref) < 0.02
+    assert error(run, flat_reference) < 0.02
+
+
+def test_iterative_master_halves_the_steps_whose_fixed_point_diverges(flat_reference):
+    # at 2 ms the flat stack makes the Gauss-Seidel fixed point diverge at the crests; without
+    # halving those steps the iteration stopped on garbage (a 1.3 m amplitude at zeta = 0.05)
+    run = cosimulate("CompliantSDS", master="iterative", step=2e-3, stop_time=1.2, parameters=FLAT)
+    assert run.attrs["master"]["steps"] > round(1.2 / 2e-3)
+    assert error(run, flat_reference) < 0.02
 
 
 def test_a_blow_up_raises_with_the_time_and_the_interface():

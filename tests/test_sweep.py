@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -12,6 +13,8 @@ import pytest
 
 from pvard_cosim import sweep
 from pvard_cosim.modes import modes
+from pvard_cosim.sweep.config import load
+from pvard_cosim.sweep.metrics import settled_time
 
 BASE = {"I": 20, "J": 1}
 METRICS = ["x_top_amplitude", "delta_stack_min", "delta_stack_max", "F_bit_min", "F_bit_mean", "F_bit_max",
@@ -93,3 +96,32 @@ def test_co_simulated_and_reference_sweeps_agree():
     reference = sweep.run("CompliantSDS", grid, reference=True, progress=False)
     np.testing.assert_allclose(cosimulated["x_top_amplitude"], reference["x_top_amplitude"], rtol=0.01)
     np.testing.assert_allclose(cosimulated["F_bit_mean"], reference["F_bit_mean"], rtol=1e-3)
+
+
+def test_a_steady_sine_sampled_out_of_step_with_its_period_counts_as_settled():
+    # 2 ms samples and a 1/6 s revolution: boundaries fall between samples and drift; the exact
+    # revolution means keep the cycle-to-cycle change far below SETTLE anyway
+    period = 60.0 / 360.0
+    t = np.arange(0.0, 3.0 + 1e-9, 2e-3)
+    steady = pd.DataFrame({"time": t, "x_top": 1e-3 + 2.7e-4 * np.sin(2 * np.pi * t / period + 0.3)})
+    assert settled_time(steady, period) == pytest.approx(period)
+    growing = steady.assign(x_top=steady["x_top"] * (1 + 0.01 * t))  # 1 % per second: not periodic
+    assert np.isnan(settled_time(growing, period))
+
+
+def test_a_point_that_fails_is_kept_with_its_error_and_the_sweep_goes_on(tmp_path):
+    # Jacobi at 1 ms diverges on the rigid system (validation.md); the other master does not
+    table = sweep.run("RigidSDS", {"rpm": [3000.0]}, master="jacobi", step=1e-3, store=tmp_path / "rigid.csv",
+                      progress=False)
+    row = table.iloc[0]
+    assert "diverged at t =" in row["error"] and not row["converged"] and np.isnan(row["x_top_amplitude"])
+    assert len(pd.read_csv(tmp_path / "rigid.csv")) == 1  # recorded: a resumed sweep does not redo it
+
+
+@pytest.mark.parametrize("config", sorted((Path(__file__).parent.parent / "examples").glob("*.toml")),
+                         ids=lambda p: p.stem)
+def test_every_example_configuration_is_a_valid_sweep(config):
+    loaded = load(config)
+    systems = loaded["system"] if isinstance(loaded["system"], list) else [loaded["system"]]
+    for system in systems:
+        assert sweep.points_of(system, loaded["grid"], loaded["base"])  # refuses a bad name or value

@@ -72,6 +72,12 @@ def simulate_point(system, point, master, step, use_reference):
             "point_key": key(point)}
 
 
+def failed(table):
+    """Which rows of a sweep table are failed runs (their ``error`` is not empty; a CSV store
+    reads the empty messages back as missing)."""
+    return table["error"].astype("string").fillna("") != ""
+
+
 def stroke_of(system, parameters):
     """The compression the tool allows: the stack's I h (SDS), or the LDS tool's 32 mm travel."""
     model = make(system, parameters)
@@ -86,7 +92,15 @@ def run(system, grid, *, base=None, master="gauss-seidel", step=1e-3, scheduler=
         progress=True):
     """A DataFrame with one row per grid point: the grid columns and the metrics of
     :func:`~pvard_cosim.sweep.metrics.steady_state`."""
-    points = points_of(system, grid, base)
+    return run_points(system, points_of(system, grid, base), master=master, step=step, scheduler=scheduler,
+                      store=store, reference=reference, progress=progress)
+
+
+def run_points(system, points, *, master="gauss-seidel", step=1e-3, scheduler=None, store=None, reference=False,
+               progress=True):
+    """As :func:`run`, for a list of points (each a dict of parameter values) instead of a grid."""
+    for point in points:
+        points_of(system, {n: [v] for n, v in point.items()})  # refused before any work
     names = sorted({n for p in points for n in p})
     results = Store(store) if store else None
     done = results.done(names) if results else set()

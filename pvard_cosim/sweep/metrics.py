@@ -27,6 +27,18 @@ def time_mean(values, t):
     return float(np.trapezoid(values, t) / np.ptp(t)) if len(t) > 1 else float(values[0])
 
 
+def revolution_means(t, x, period, count):
+    """The mean of the piecewise-linear x(t) over each of ``count`` revolutions, integrated
+    exactly between the revolution boundaries (which fall between samples: summing whole
+    samples instead gives an error of order step / period that beats with the sampling)."""
+    cumulative = np.concatenate(([0.0], np.cumsum(np.diff(t) * (x[1:] + x[:-1]) / 2)))
+    edges = np.arange(count + 1) * period
+    i = np.clip(np.searchsorted(t, edges, side="right") - 1, 0, len(t) - 2)
+    s, h = edges - t[i], t[i + 1] - t[i]
+    integral = cumulative[i] + x[i] * s + (x[i + 1] - x[i]) * s ** 2 / (2 * h)
+    return np.diff(integral) / period
+
+
 def settled_time(frame, period):
     """When the response became periodic: the start of the first of ``CYCLES_SETTLED``
     successive revolution-to-revolution changes below ``SETTLE``; NaN if it has not."""
@@ -34,8 +46,7 @@ def settled_time(frame, period):
     revolutions = cycles(frame, period)
     if len(revolutions) < CYCLES_SETTLED + 1:
         return math.nan
-    # amplitude and time-weighted mean per revolution (steps may be uneven)
-    stats = np.array([(np.ptp(x[r]) / 2, time_mean(x[r], t[r])) for r in revolutions])
+    stats = np.column_stack(([np.ptp(x[r]) / 2 for r in revolutions], revolution_means(t, x, period, len(revolutions))))
     scale = max(stats[-1, 0], 1e-12)
     change = np.max(np.abs(np.diff(stats, axis=0)), axis=1) / scale
     below = 0

@@ -52,6 +52,13 @@ class Store:
             return
         self.path.parent.mkdir(parents=True, exist_ok=True)
         new = not self.path.exists() or self.path.stat().st_size == 0
+        if not new:  # append in the file's column order
+            with open(self.path) as handle:
+                header = handle.readline().rstrip("\n").split(",")
+            if set(header) != set(frame.columns):
+                raise ValueError(f"store {self.path} has the columns {', '.join(header)}; this row has "
+                                 f"{', '.join(frame.columns)}: use another store for this sweep")
+            frame = frame[header]
         with open(self.path, "a") as handle:
             frame.to_csv(handle, header=new, index=False)
             handle.flush()

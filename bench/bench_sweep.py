@@ -3,6 +3,9 @@ is 61 speeds, --speeds 61) co-simulated on the default local process pool, its r
 sweep on the reference ODE, and a Dask LocalCluster with 1 worker against 2.
 
     python bench/bench_sweep.py --speeds 6
+
+The reference ODE is slow (a Python right-hand side under Radau at rtol 1e-9), so the ratio is
+measured on a subset of the figure's grid rather than on all 366 points.
 """
 
 import argparse
@@ -29,16 +32,17 @@ def main():
     args = parser.parse_args()
     grid = {"zeta": ZETAS[: args.zetas], "rpm": np.linspace(0, 600, args.speeds).tolist()}
     points = args.zetas * args.speeds
-    cosim, table = timed(grid=grid, master="iterative", step=2e-3)
-    print(f"Figure 33 grid, {args.zetas} zeta x {args.speeds} speeds = {points} points, iterative master H = 2 ms")
+    cosim, table = timed(grid=grid, master=sweep.MASTER, step=sweep.STEP)
+    print(f"Figure 33 grid, {args.zetas} zeta x {args.speeds} speeds = {points} points, "
+          f"{sweep.MASTER} master H = {sweep.STEP * 1e3:g} ms")
     print(f"  local process pool (2 cores): {cosim:7.1f} s  ({cosim / points:.2f} s per point; "
           f"the full 366-point figure extrapolates to {cosim / points * 366 / 60:.1f} min)")
     ref, ref_table = timed(grid=grid, reference=True)
     print(f"  reference ODE, same pool:      {ref:7.1f} s  reference / co-simulation = {ref / cosim:.1f}")
     error = np.max(np.abs(table["x_top_amplitude"] - ref_table["x_top_amplitude"]) / ref_table["x_top_amplitude"].clip(1e-9))
     print(f"  largest amplitude difference co-simulation vs reference: {error:.2%}")
-    one, _ = timed(grid=grid, master="iterative", step=2e-3, scheduler=_cluster(1))
-    two, _ = timed(grid=grid, master="iterative", step=2e-3, scheduler=_cluster(2))
+    one, _ = timed(grid=grid, master=sweep.MASTER, step=sweep.STEP, scheduler=_cluster(1))
+    two, _ = timed(grid=grid, master=sweep.MASTER, step=sweep.STEP, scheduler=_cluster(2))
     print(f"  Dask LocalCluster, 1 worker:   {one:7.1f} s")
     print(f"  Dask LocalCluster, 2 workers:  {two:7.1f} s  speed-up {one / two:.2f}")
 

@@ -36,11 +36,16 @@ def test_bad_dimensions_exit_with_the_message(tmp_path, capsys):
 
 
 def test_study_writes_every_figure_and_a_summary(tmp_path):
-    # the main job on a coarse speed grid (0 and 600 rpm): the same steps, a fraction of the cost
-    assert main(["study", "--out", str(tmp_path), "--rpm-step", "600", "--refine", "0"]) == 0
+    # the main job on a coarse grid (0, 300, 600 rpm) refined by 100 rpm either side of each
+    # curve's peak: the same steps, a fraction of the cost
+    assert main(["study", "--out", str(tmp_path), "--rpm-step", "300", "--refine", "100"]) == 0
     summary = (tmp_path / "summary.md").read_text()
     for number in (20, 40, 41, 42, 43):
         assert (tmp_path / "spring_curves" / f"figure_{number}.png").exists()
         assert f"Figure {number}" in summary
-    assert (tmp_path / "figure33.png").exists() and (tmp_path / "figure33.csv").exists()
-    assert "| 0.15 | 600 |" in summary  # the sample validated against the reference
+    assert (tmp_path / "figure33.png").exists()
+    table = pd.read_csv(tmp_path / "figure33.csv")
+    assert set(table["rpm"]) == {0.0, 200.0, 300.0, 400.0, 600.0}  # 300 refined to 200 and 400
+    # the grid speed nearest the natural frequency (214 rpm) is where the lightly damped curve peaks
+    assert "| 0.15 | 200 |" in summary and "214 rpm" in summary
+    assert "| 0.15 | 400 |" in summary  # the sample validated against the reference

@@ -68,7 +68,7 @@ def simulate_point(system, point, master, step, use_reference):
                 "error": str(failure), "point_key": key(point)}
     if "delta_stack" not in frame:
         frame["delta_stack"] = math.nan
-    return {**point, **steady_state(frame, rpm, amplitude, stroke_of(system, parameters)), "error": "",
+    return {**point, **steady_state(frame, rpm, amplitude, *strokes_of(system, parameters)), "error": "",
             "point_key": key(point)}
 
 
@@ -78,14 +78,17 @@ def failed(table):
     return table["error"].astype("string").fillna("") != ""
 
 
-def stroke_of(system, parameters):
-    """The compression the tool allows: the stack's I h (SDS), or the LDS tool's 32 mm travel."""
+def strokes_of(system, parameters):
+    """The stack's compression when flat (I h), and the travel the tool allows: the stack's own
+    (SDS), or the LDS tool's 32 mm, which a stack of spring #1 (33 mm) reaches first."""
     model = make(system, parameters)
+    if not hasattr(model, "stack"):
+        return math.inf, math.inf
     if system == "CompliantLDS":
         from ..physics.rig import LDS_STROKE_LIMIT
 
-        return LDS_STROKE_LIMIT
-    return model.stack.stroke if hasattr(model, "stack") else math.inf
+        return model.stack.stroke, LDS_STROKE_LIMIT
+    return model.stack.stroke, model.stack.stroke
 
 
 def run(system, grid, *, base=None, master="gauss-seidel", step=1e-3, scheduler=None, store=None, reference=False,

@@ -57,10 +57,11 @@ def settled_time(frame, period):
     return math.nan
 
 
-def steady_state(frame, rpm, amplitude, stroke):
+def steady_state(frame, rpm, amplitude, flat_at, travel):
     """The metrics of the last revolution, and when the response settled (NaN and converged =
-    False when it did not within the run). ``flat`` and ``lift_off`` describe the steady state,
-    not the start-up (which the study's impulsive start exaggerates)."""
+    False when it did not within the run). ``flat`` (compression >= ``flat_at``) and ``lift_off``
+    describe the steady state, not the start-up (which the study's impulsive start exaggerates);
+    ``stroke_used`` is the largest compression over the tool's ``travel``."""
     x, delta, force = (frame[c].to_numpy() for c in ("x_top", "delta_stack", "F_bit"))
     time = frame["time"].to_numpy()
     if rpm <= 0 or amplitude == 0:
@@ -77,9 +78,9 @@ def steady_state(frame, rpm, amplitude, stroke):
         "delta_stack_min": float(np.min(delta[last])), "delta_stack_max": float(np.max(delta[last])),
         "F_bit_min": float(np.min(force[last])), "F_bit_mean": time_mean(force[last], time[last]),
         "F_bit_max": float(np.max(force[last])),
-        "stroke_used": float(np.max(delta[last]) / stroke),
+        "stroke_used": float(np.max(delta[last]) / travel),
         "settled_time": settled, "converged": bool(not math.isnan(settled)),
-        "flat": bool(np.max(delta[last]) >= stroke), "lift_off": bool(np.min(delta[last]) <= 0.0),
+        "flat": bool(np.max(delta[last]) >= flat_at), "lift_off": bool(np.min(delta[last]) <= 0.0),
     }
     if period is None:
         metrics["energy_dissipated_per_cycle"] = 0.0

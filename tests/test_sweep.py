@@ -13,6 +13,7 @@ import pytest
 
 from pvard_cosim import sweep
 from pvard_cosim.modes import modes
+from pvard_cosim.physics import spring
 from pvard_cosim.sweep.config import load
 from pvard_cosim.sweep.metrics import settled_time
 
@@ -125,3 +126,13 @@ def test_every_example_configuration_is_a_valid_sweep(config):
     systems = loaded["system"] if isinstance(loaded["system"], list) else [loaded["system"]]
     for system in systems:
         assert sweep.points_of(system, loaded["grid"], loaded["base"])  # refuses a bad name or value
+
+
+@pytest.mark.parametrize("number", [1, 2, 3, 4])
+def test_the_lds_stack_goes_flat_at_its_own_stroke_and_is_limited_by_the_tools_32_mm(number):
+    # Table 6 discs, 20 in series: #1's stack (33 mm) is longer than the tool's travel (32 mm,
+    # chapter 6), so the tool runs out of stroke first; #2-#4 go flat inside it
+    flat_at, travel = sweep.strokes_of("CompliantLDS", {"spring": number, "wob": 5e3})
+    assert flat_at == pytest.approx(20 * spring(f"LDS-{number}").free_height)
+    assert travel == 32e-3
+    assert (flat_at > travel) == (number == 1)

@@ -136,3 +136,16 @@ def test_the_lds_stack_goes_flat_at_its_own_stroke_and_is_limited_by_the_tools_3
     assert flat_at == pytest.approx(20 * spring(f"LDS-{number}").free_height)
     assert travel == 32e-3
     assert (flat_at > travel) == (number == 1)
+
+
+def test_a_parquet_store_resumes_only_the_missing_points(tmp_path):
+    grid = {"rpm": [150.0, 300.0]}
+    store = tmp_path / "sweep.parquet"
+    first = sweep.run("CompliantSDS", grid, store=store, progress=False)
+    parts = sorted(store.glob("*.parquet"))
+    assert len(parts) == 2
+    parts[1].unlink()  # as if the run had been killed before the second point
+    kept = parts[0].stat().st_mtime_ns
+    resumed = sweep.run("CompliantSDS", grid, store=store, progress=False)
+    assert parts[0].stat().st_mtime_ns == kept and len(list(store.glob("*.parquet"))) == 2
+    pd.testing.assert_frame_equal(resumed[["rpm"] + METRICS], first[["rpm"] + METRICS], rtol=1e-12)

@@ -214,19 +214,30 @@ def cmd_modes(args):
 
 def cmd_map(args):
     """Operating map: where the stack goes flat, lifts off, exceeds the tool's stroke, or the bit
-    force goes negative, over a grid of two parameters."""
-    from . import sweep
-
+    force goes negative, over a grid of two parameters. Against rpm, each row also gets a point
+    at its natural frequency: the resonance (a few rpm wide at zeta / 3) falls between grid points."""
     import numpy as np
 
+    from . import sweep
+    from .modes import modes
+
     grid = {args.x: np.linspace(*args.x_range, args.points).tolist(), args.y: np.linspace(*args.y_range, args.points).tolist()}
+    base = dict(args.set or [])
+    points = sweep.points_of(args.system, grid, base)
+    ridge = []
+    if args.x == "rpm":
+        for value in grid[args.y]:
+            resonance = float(modes(args.system, {**base, args.y: value})["rpm"].iloc[0])
+            ridge.append((resonance, value))
+            if args.x_range[0] <= resonance <= args.x_range[1]:
+                points.append({**base, args.y: value, "rpm": resonance})
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     name = "_".join(["map", args.system, args.x, args.y] + [f"{n}={v:g}" for n, v in args.set or []])
-    table = sweep.run(args.system, grid, base=dict(args.set or []), master=args.master, step=args.step,
-                      scheduler=args.scheduler, store=out / f"{name}.csv")
+    table = sweep.run_points(args.system, points, master=args.master, step=args.step, scheduler=args.scheduler,
+                             store=out / f"{name}.csv")
     print(out / f"{name}.csv")
-    print(plots.operating_map(table, out / f"{name}.png", args.system, args.x, args.y))
+    print(plots.operating_map(table, out / f"{name}.png", args.system, args.x, args.y, ridge))
 
 
 def build_parser():

@@ -119,22 +119,29 @@ def _modal_speeds(system, rows, top):
     return list(speeds[speeds <= top])
 
 
-def operating_map(table, path, system, x, y):
-    """Each grid point coloured by what happens there, worst first: over-stroke, flat stack,
-    bit bounce (negative bit force), stack lift-off, or none of these."""
+def operating_map(table, path, system, x, y, ridge=None):
+    """Each point coloured by what happens there, worst first: a failed run, flat stack, beyond the
+    tool's travel, bit bounce (negative bit force), stack lift-off, or none of these. ``ridge``: (x, y)
+    pairs of the natural frequency, drawn as a line."""
     import numpy as np
 
-    classes = [("over stroke", lambda r: r["stroke_used"] > 1), ("stack flat", lambda r: bool(r["flat"])),
-               ("bit bounce", lambda r: r["F_bit_min"] < 0), ("stack lift-off", lambda r: bool(r["lift_off"])),
-               ("safe", lambda r: True)]
-    colours = ["tab:red", "tab:orange", "tab:purple", "tab:blue", "tab:green"]
-    labels = [next(k for k, (_, test) in enumerate(classes) if test(row)) for _, row in table.iterrows()]
+    from .sweep import failed
+
+    # the SDS tool's travel is its stack's stroke: beyond it the stack is flat; the LDS tool's
+    # 32 mm is shorter than a stack of spring #1 (33 mm), which runs out of travel first
+    classes = [("failed run", lambda r: r["failed"]), ("stack flat", lambda r: bool(r["flat"])),
+               ("over stroke", lambda r: r["stroke_used"] > 1), ("bit bounce", lambda r: r["F_bit_min"] < 0),
+               ("stack lift-off", lambda r: bool(r["lift_off"])), ("safe", lambda r: True)]
+    colours = ["tab:gray", "tab:orange", "tab:red", "tab:purple", "tab:blue", "tab:green"]
+    table = table.assign(failed=failed(table))
+    labels = np.array([next(k for k, (_, test) in enumerate(classes) if test(row)) for _, row in table.iterrows()])
     fig, ax = plt.subplots(figsize=(7, 5))
-    labels = np.array(labels)
     for k, ((name, _), colour) in enumerate(zip(classes, colours)):
         chosen = table[labels == k]
         if len(chosen):
             ax.scatter(chosen[x], chosen[y], c=colour, s=60, marker="s", label=name)
+    if ridge:
+        ax.plot(*zip(*ridge), "k:", lw=1, label="natural frequency")
     ax.set_xlabel(x)
     ax.set_ylabel(y)
     ax.set_title(f"{system}: operating map")

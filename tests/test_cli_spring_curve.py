@@ -49,3 +49,16 @@ def test_study_writes_every_figure_and_a_summary(tmp_path):
     # the grid speed nearest the natural frequency (214 rpm) is where the lightly damped curve peaks
     assert "| 0.15 | 200 |" in summary and "214 rpm" in summary
     assert "| 0.15 | 400 |" in summary  # the sample validated against the reference
+
+
+def test_an_operating_map_marks_the_flat_stack_at_resonance(tmp_path):
+    # 2 x 2 grid plus one point per amplitude at the natural frequency (214 rpm): at resonance
+    # 2 mm of rock motion flattens the stack (I h = 24.4 mm), 0.2 mm does not
+    args = ["map", "CompliantSDS", "--points", "2", "--x-range", "100", "400", "--y-range", "0.2e-3", "2e-3",
+            "--out", str(tmp_path)]
+    assert main(args) == 0
+    table = pd.read_csv(tmp_path / "map_CompliantSDS_rpm_amplitude.csv")
+    assert (tmp_path / "map_CompliantSDS_rpm_amplitude.png").exists()
+    resonance = table[~table["rpm"].isin([100.0, 400.0])].set_index("amplitude")
+    assert len(table) == 6 and resonance["rpm"].iloc[0] == pytest.approx(213.9, abs=0.1)
+    assert resonance.loc[2e-3, "flat"] and not resonance.loc[0.2e-3, "flat"]

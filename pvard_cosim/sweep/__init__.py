@@ -68,7 +68,7 @@ def simulate_point(system, point, master, step, use_reference):
                 "error": str(failure), "point_key": key(point)}
     if "delta_stack" not in frame:
         frame["delta_stack"] = math.nan
-    return {**point, **steady_state(frame, rpm, amplitude, *strokes_of(system, parameters)), "error": "",
+    return {**point, **steady_state(frame, rpm, amplitude, *strokes_of(system, parameters), since=earliest), "error": "",
             "point_key": key(point)}
 
 

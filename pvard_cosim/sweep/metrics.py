@@ -57,36 +57,41 @@ def settled_time(frame, period):
     return math.nan
 
 
-def steady_state(frame, rpm, amplitude, flat_at, travel):
-    """The metrics of the last revolution, and when the response settled (NaN and converged =
-    False when it did not within the run). ``flat`` (compression >= ``flat_at``) and ``lift_off``
-    describe the steady state, not the start-up (which the study's impulsive start exaggerates);
-    ``stroke_used`` is the largest compression over the tool's ``travel``."""
+def steady_state(frame, rpm, amplitude, flat_at, travel, since=0.0):
+    """The metrics of the steady state and when the response settled. Settled: the last
+    revolution. Not settled within the run (NaN, converged = False; e.g. the impact oscillation
+    of a flat stack): the worst over every revolution from ``since`` (once the start has died
+    away), so that a flat stack reached in some revolutions is not missed by the last one.
+    ``flat`` (compression >= ``flat_at``) and ``lift_off`` describe this steady state, not the
+    start-up (which the study's impulsive start exaggerates); ``stroke_used`` is the largest
+    compression over the tool's ``travel``; the mean force and the energy are per revolution."""
     x, delta, force = (frame[c].to_numpy() for c in ("x_top", "delta_stack", "F_bit"))
     time = frame["time"].to_numpy()
     if rpm <= 0 or amplitude == 0:
-        period, last, settled = None, np.arange(len(x)), 0.0
+        period, window, settled = None, [np.arange(len(x))], 0.0
     else:
         period = 60.0 / rpm
         revolutions = cycles(frame, period)
         if len(revolutions) < CYCLES_SETTLED + 1:
             raise ValueError(f"the run covers {len(revolutions)} revolutions; at least {CYCLES_SETTLED + 1} are needed")
         settled = settled_time(frame, period)
-        last = revolutions[-1]
+        window = revolutions[-1:] if not math.isnan(settled) else \
+            [r for r in revolutions[:-1] if time[r[0]] >= since - 1e-12] + revolutions[-1:]
+    steady = np.unique(np.concatenate(window))
     metrics = {
-        "x_top_amplitude": float(np.ptp(x[last]) / 2),
-        "delta_stack_min": float(np.min(delta[last])), "delta_stack_max": float(np.max(delta[last])),
-        "F_bit_min": float(np.min(force[last])), "F_bit_mean": time_mean(force[last], time[last]),
-        "F_bit_max": float(np.max(force[last])),
-        "stroke_used": float(np.max(delta[last]) / travel),
+        "x_top_amplitude": float(max(np.ptp(x[r]) for r in window) / 2),
+        "delta_stack_min": float(np.min(delta[steady])), "delta_stack_max": float(np.max(delta[steady])),
+        "F_bit_min": float(np.min(force[steady])), "F_bit_mean": time_mean(force[steady], time[steady]),
+        "F_bit_max": float(np.max(force[steady])),
+        "stroke_used": float(np.max(delta[steady]) / travel),
         "settled_time": settled, "converged": bool(not math.isnan(settled)),
-        "flat": bool(np.max(delta[last]) >= flat_at), "lift_off": bool(np.min(delta[last]) <= 0.0),
+        "flat": bool(np.max(delta[steady]) >= flat_at), "lift_off": bool(np.min(delta[steady]) <= 0.0),
     }
     if period is None:
         metrics["energy_dissipated_per_cycle"] = 0.0
     else:
         # in steady state what the rock puts in per revolution is what the string dissipates
         omega = 2 * math.pi * rpm / 60
-        rock_velocity = amplitude * omega * np.cos(omega * time[last])
-        metrics["energy_dissipated_per_cycle"] = float(np.trapezoid(-force[last] * rock_velocity, time[last]))
+        work = [np.trapezoid(-force[r] * amplitude * omega * np.cos(omega * time[r]), time[r]) for r in window]
+        metrics["energy_dissipated_per_cycle"] = float(np.mean(work))
     return metrics

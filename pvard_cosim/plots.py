@@ -97,6 +97,8 @@ def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=N
                 name = rows["system"].iloc[0] if system is True else system
                 for speed in _modal_speeds(name, rows, rows[x].max()):
                     ax.axvline(speed, color=line.get_color(), ls=":", lw=1)
+        if part[x].min() > 0 and part[x].max() > 50 * part[x].min():  # e.g. 100 to 12 000 rpm
+            ax.set_xscale("log")
         ax.set_xlabel(f"{x} [1/min]" if x == "rpm" else x)
         ax.set_ylabel("top displacement amplitude [mm]")
         ax.set_title(title if panel is None else f"{title}, {panels} = {panel:g}")

@@ -99,7 +99,7 @@ def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=N
                     ax.axvline(speed, color=line.get_color(), ls=":", lw=1)
         if part[x].min() > 0 and part[x].max() > 50 * part[x].min():  # e.g. 100 to 12 000 rpm
             ax.set_xscale("log")
-        ax.set_xlabel(f"{x} [1/min]" if x == "rpm" else x)
+        ax.set_xlabel(_label(x))
         ax.set_ylabel("top displacement amplitude [mm]")
         ax.set_title(title if panel is None else f"{title}, {panels} = {panel:g}")
         ax.grid(alpha=0.3)
@@ -119,6 +119,13 @@ def _modal_speeds(system, rows, top):
                   for n in DEFAULTS[system] if n in rows and n != "rpm"}
     speeds = modes(system, parameters)["rpm"]
     return list(speeds[speeds <= top])
+
+
+UNITS = {"rpm": "1/min", "wob": "N", "amplitude": "m", "zeta": "-", "plates": "-", "I": "-", "J": "-", "spring": "-"}
+
+
+def _label(name):
+    return f"{name} [{UNITS[name]}]" if name in UNITS else name
 
 
 def operating_map(table, path, system, x, y, ridge=None):
@@ -144,8 +151,8 @@ def operating_map(table, path, system, x, y, ridge=None):
             ax.scatter(chosen[x], chosen[y], c=colour, s=60, marker="s", label=name)
     if ridge:
         ax.plot(*zip(*ridge), "k:", lw=1, label="natural frequency")
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
+    ax.set_xlabel(_label(x))
+    ax.set_ylabel(_label(y))
     ax.set_title(f"{system}: operating map")
     ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.0, 1.0))
     return _save(fig, path)

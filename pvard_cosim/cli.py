@@ -75,7 +75,7 @@ def cmd_study(args):
     options = dict(master=sweep.MASTER, step=sweep.STEP, scheduler=args.scheduler, store=out / "figure33.csv")
     coarse = sweep.run("CompliantSDS", grid, base=base, **options)
     # each curve's peak located to --refine rpm: up to three speeds either side of its coarse peak
-    offsets = [k * args.refine for k in (-3, -2, -1, 1, 2, 3) if 0 < abs(k) * args.refine < args.rpm_step / 2]
+    offsets = [k * args.refine for k in (-3, -2, -1, 1, 2, 3) if 0 < abs(k) * args.refine <= args.rpm_step / 2]
     peaks = coarse.loc[coarse.groupby("zeta")["x_top_amplitude"].idxmax(), ["zeta", "rpm"]].values
     refined = [{**base, "zeta": zeta, "rpm": float(peak + offset)} for zeta, peak in peaks for offset in offsets
                if peak + offset > 0]

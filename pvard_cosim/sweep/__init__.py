@@ -24,6 +24,7 @@ DECAYS = 5
 CHECK_CYCLES = 4  # revolutions between steady-state checks
 MASTER, STEP = "iterative", 2e-3  # what the configs, the study and the maps use (validation.md)
 
+
 def points_of(system, grid, base=None):
     """The full factorial of ``grid`` over ``base`` and the defaults; refused before any work when
     a name is unknown or a value invalid."""

@@ -1,96 +1,91 @@
-"""Co-simulation masters. Each is a subclass of :class:`Master`; its docstring is the contract."""
+"""Co-simulation masters. Each is a subclass of :class:`Master`; its docstring is the contract.
+The stepping itself runs compiled (``stepper.c``); a master says which scheme and settings."""
 
+import math
 import time as clock
 
 import numpy as np
 
 from .coupled import Coupled, Diverged
+from .energy import Energies
+
+# Rows the loop records between two returns to Python (a run returns more often at its checks).
+CHUNK = 4096
+# The energy balance is judged over stretches of at least this many steps (a few steps of a
+# start-up are too short to tell a coupling error from the transient).
+ENERGY_WINDOW = 200
 
 
 class Master:
     """Advance the coupled component FMUs of a plan from t = 0 to ``stop_time``.
 
-    A master implements ``advance(t, h) -> (taken, proposal)``: it moves every FMU from t to
-    t + taken (taken <= h; the base class never asks beyond ``stop_time``) and proposes the next
-    step. Between FMUs, inputs are set with their time derivative so that a receiving FMU
-    interpolates (from outputs already at t + h) or extrapolates (from the output derivatives at
-    t) across the step. On return, all FMUs are at t + taken with consistent inputs.
-    Counters kept: ``steps`` (accepted macro steps), ``rejected`` (macro steps retried after a
-    rollback), ``do_steps`` (fmi2DoStep calls over all FMUs), ``wall_time`` [s].
-    A blow-up raises :class:`~pvard_cosim.master.coupled.Diverged` naming the time and interface.
+    A master sets ``kind`` (the compiled scheme) and its defaults: ``default_step`` [s] and
+    ``default_tolerance``. Every accepted macro step is recorded with the energy each bond
+    carried and its residual: what the two FMUs of a connection saw pass through it must agree
+    (ECCO's power residual). Counters kept: ``steps`` (accepted macro steps), ``rejected``
+    (macro steps rolled back and retried smaller), ``passes`` (FMU passes over a step),
+    ``jacobians`` (interface-Jacobian measurements), ``do_steps`` (fmi2DoStep calls per FMU),
+    ``wall_time`` [s]. A blow-up, a step that does not converge, or a coupling that creates more
+    energy than the sources put in raises :class:`~pvard_cosim.master.coupled.Diverged`
+    naming the time, the interface and the residual.
     """
 
-    name = None
-    # "hold": inputs constant over a step; "derivative": extrapolated with the output
-    # derivatives at t (second order, but it feeds the string's fast ringing back: at 1 ms it
-    # makes Jacobi and Gauss-Seidel unstable on the compliant SDS).
-    extrapolation = "hold"
+    name = kind = None
+    default_step = 1e-3
+    default_tolerance = None
+    extrapolation = "hold"  # for the explicit schemes: "hold", or "derivative" (output derivatives)
 
-    def __init__(self, plan, step, tolerance=None, extrapolation=None):
-        if not step > 0:
+    def __init__(self, plan, step=None, tolerance=None, extrapolation=None):
+        step = self.default_step if step is None else step
+        if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
             raise ValueError(f"step = {step} must be > 0 s")
         if extrapolation not in (None, "hold", "derivative"):
             raise ValueError(f"extrapolation = {extrapolation!r} must be 'hold' or 'derivative'")
-        self.coupled = Coupled(plan)
+        tolerance = self.default_tolerance if tolerance is None else tolerance
+        if tolerance is not None and not (math.isfinite(tolerance) and 0 < tolerance < 1):
+            raise ValueError(f"tolerance = {tolerance} must be in (0, 1)")
         self.step, self.tolerance = step, tolerance
         self.extrapolation = extrapolation or self.extrapolation
-        self.steps = self.rejected = self.do_steps = 0
+        self.coupled = Coupled(plan)
+        self.coupled.configure(self.kind, step, tolerance or 0.0, self.extrapolation == "derivative",
+                               self.gauss_seidel_order())
+        self.energies = Energies(self.coupled)
         self.wall_time = 0.0
 
     def run(self, stop_time, until=None, every=None):
-        """Times and recorded outputs from 0 to ``stop_time``, or to the first check (every
-        ``every`` seconds of simulated time) at which ``until(times, records)`` is true."""
-        if not stop_time > 0:
-            raise ValueError(f"stop_time = {stop_time} must be > 0 s")
+        """Times and recorded rows from 0 to ``stop_time``, or to the first check (every
+        ``every`` seconds of simulated time) at which ``until(times, rows)`` is true. Each
+        row holds the recorded values, then the energies of each bond (:mod:`.energy`); every
+        stretch between two returns of the loop is checked against them."""
+        if not (math.isfinite(stop_time) and stop_time > 0):
+            raise ValueError(f"stop_time = {stop_time} must be a finite time > 0 s")
         started = clock.perf_counter()
         c = self.coupled
-        self.y = c.start()
-        times, records = [0.0], [c.record()]
-        t, h = 0.0, self.step
-        check = every if until else np.inf
-        while t < stop_time * (1 - 1e-12):
-            taken, h = self.advance(t, min(h, stop_time - t))
-            t += taken
-            self.steps += 1
-            times.append(t)
-            records.append(c.record())
-            if t >= check:
-                if until(np.array(times), np.array(records)):
+        times, rows = c.start()
+        times, rows = [times], [rows]
+        check = every if until else stop_time
+        judged = recorded = 0  # rows: up to the start of the stretch not yet judged, in all
+        while True:
+            chunk_times, chunk_rows = c.run(min(check, stop_time), stop_time, CHUNK)
+            times.append(chunk_times)
+            rows.append(chunk_rows)
+            recorded += len(chunk_rows)
+            if recorded - judged >= ENERGY_WINDOW:
+                all_times, all_rows = np.concatenate(times), np.concatenate(rows)
+                self.energies.check(all_times[judged:], all_rows[judged:])
+                judged = recorded
+            t = c.time
+            if t >= stop_time * (1 - 1e-12):
+                break
+            if until and t >= check:
+                if until(np.concatenate(times), np.concatenate(rows)):
                     break
                 check += every
         self.wall_time = clock.perf_counter() - started
-        return np.array(times), np.array(records)
+        return np.concatenate(times), np.concatenate(rows)
 
-    # --- building blocks -------------------------------------------------------------------------
-    def extrapolating_inputs(self):
-        """Inputs at t and their slopes (zero, or from the output derivatives at t)."""
-        c = self.coupled
-        if self.extrapolation == "hold":
-            return c.L @ self.y, np.zeros(len(c.input_names))
-        return c.L @ self.y, c.L @ c.output_derivatives()
-
-    def sweep(self, t, h, order, y_end=None):
-        """Step every FMU of ``order`` once; each takes inputs that interpolate towards outputs
-        already known at t + h (stepped earlier in this sweep, or ``y_end``) and extrapolates
-        the others. Returns the outputs at t + h."""
-        c = self.coupled
-        u0, du = self.extrapolating_inputs()
-        known = np.zeros(len(c.output_names), dtype=bool) if y_end is None else np.ones(len(c.output_names), dtype=bool)
-        y_new = np.array(self.y if y_end is None else y_end, dtype=float)
-        for child in order:
-            interpolated = (c.L @ y_new - u0) / h
-            uses_known = np.abs(c.L) @ known > 0
-            c.set_inputs(u0, np.where(uses_known, interpolated, du), [child])
-            y_new[c.y_slices[child]] = c.step(child, t, h)
-            known[c.y_slices[child]] = True
-            self.do_steps += 1
-        return y_new
-
-    def finish(self, y_new):
-        """Accept outputs at the end of the step: hand them to every FMU as its inputs."""
-        c = self.coupled
-        self.y = y_new
-        c.set_inputs(c.L @ y_new, np.zeros(len(c.input_names)))
+    def counters(self):
+        return {**self.coupled.counters(), "wall_time": self.wall_time}
 
     def gauss_seidel_order(self):
         """Sources first, then greedily the FMU with most inputs already stepped."""
@@ -105,110 +100,48 @@ class Master:
 
 
 class Jacobi(Master):
-    """All FMUs step in parallel from the outputs at t, extrapolated with their derivatives."""
+    """All FMUs step in parallel on the inputs at t (held, or extrapolated with the output
+    derivatives at t): libcosim's fixed-step scheme. First order; no error control."""
 
-    name = "jacobi"
-
-    def advance(self, t, h):
-        c = self.coupled
-        u0, du = self.extrapolating_inputs()
-        c.set_inputs(u0, du)
-        y_new = np.array(self.y)
-        for child in c.children:
-            y_new[c.y_slices[child]] = c.step(child, t, h)
-            self.do_steps += 1
-        self.finish(y_new)
-        return h, h
+    name, kind = "jacobi", "jacobi"
 
 
 class GaussSeidel(Master):
     """FMUs step one after another (order from the coupling graph, sources first); each one
-    interpolates the inputs that earlier FMUs already computed at t + h."""
+    interpolates the inputs that earlier FMUs already computed at t + h. No error control."""
 
-    name = "gauss-seidel"
-
-    def advance(self, t, h):
-        if not hasattr(self, "order"):
-            self.order = self.gauss_seidel_order()
-        self.finish(self.sweep(t, h, self.order))
-        return h, h
+    name, kind = "gauss-seidel", "gauss-seidel"
 
 
-class Iterative(GaussSeidel):
-    """Gauss-Seidel sweeps repeated from the saved FMU states (rollback) until the coupled
-    outputs at t + h stop changing: |change| <= tolerance * (|y| + floor), default 1e-6. A step
-    whose iteration has not converged after ``max_iterations`` sweeps (the fixed point diverges
-    when the coupling is stiff over h, e.g. a flat stack) is rolled back and retried at half
-    the step; the step grows back by doubling up to ``step``."""
+class InterfaceJacobian(Master):
+    """IJCSA (Sicklinger et al. 2014): each FMU's inputs are ramps over the step towards end
+    values that solve the coupling U = L Y(U) by Newton's method, started from the parabola
+    through the last three points, with the step sensitivities dY/dU measured by finite
+    differences (rollback) only when the iteration stops contracting. Sources step once.
+    ``tolerance``: the interface values at t + h agree to this fraction of the largest
+    magnitude of their quantity (velocity, force) so far. Ramps make the coupling A-stable (the
+    trapezoidal rule's stability): stiff modes across a boundary (the flat stack, the rigid
+    string) stay bounded at any step. A step whose iteration does not converge, or that an FMU
+    refuses, is rolled back and halved; the step grows back by doubling up to ``step``."""
 
-    name = "iterative"
-    max_iterations = 30
-    floor = 1e-6
-    min_step = 1e-9
-
-    def advance(self, t, h):
-        if not hasattr(self, "order"):
-            self.order = self.gauss_seidel_order()
-        tolerance = self.tolerance or 1e-6
-        c = self.coupled
-        c.save()
-        while True:
-            y_new = self.sweep(t, h, self.order)
-            for _ in range(self.max_iterations):
-                c.restore()
-                self.rejected += 1
-                y_next = self.sweep(t, h, self.order, y_end=y_new)
-                change = np.max(np.abs(y_next - y_new) / (np.abs(y_next) + self.floor))
-                y_new = y_next
-                if change <= tolerance:
-                    self.finish(y_new)
-                    return h, min(self.step, 2 * h)
-            if h / 2 < self.min_step:
-                raise Diverged(f"iterative master: no fixed point down to a step of {h:g} s at t = {t:.6g} s")
-            c.restore()
-            h /= 2
+    name, kind = "ijcsa", "ijcsa"
+    default_step = 1e-3
+    default_tolerance = 1e-5
 
 
-class Adaptive(GaussSeidel):
-    """Gauss-Seidel with step doubling: each step is taken whole and as two halves from the
-    saved states; their difference estimates the coupling error. A step whose error exceeds
-    ``tolerance`` (relative, per coupled output, default 1e-3) is rolled back and retried
-    smaller; an accepted one keeps the two-halves result and proposes the next size.
-    ``step`` is the first and largest step."""
-
-    name = "adaptive"
-    extrapolation = "derivative"  # the error control rejects the steps where it would not do
-    floor = 1e-6
-    min_step = 1e-9
-
-    def advance(self, t, h):
-        if not hasattr(self, "order"):
-            self.order = self.gauss_seidel_order()
-            self.scale = np.abs(self.y) + self.floor
-        tolerance = self.tolerance or 1e-3
-        c = self.coupled
-        while True:
-            c.save()
-            y_start = self.y
-            whole = self.sweep(t, h, self.order)
-            c.restore()
-            self.y = y_start
-            half = self.sweep(t, h / 2, self.order)
-            self.finish(half)
-            halves = self.sweep(t + h / 2, h / 2, self.order)
-            self.scale = np.maximum(self.scale, np.abs(halves) + self.floor)
-            error = np.max(np.abs(halves - whole) / self.scale) / tolerance
-            factor = min(2.0, max(0.2, 0.9 / max(error, 1e-12) ** 0.5))
-            if error <= 1.0:
-                self.finish(halves)
-                return h, min(self.step, h * factor)
-            if h * factor < self.min_step:
-                raise Diverged(f"adaptive master: step below {self.min_step:g} s at t = {t:.6g} s")
-            c.restore()
-            self.y = y_start
-            c.set_inputs(c.L @ y_start, np.zeros(len(c.input_names)))
-            self.rejected += 1
-            h *= factor
+MASTERS = {m.name: m for m in (InterfaceJacobian, Jacobi, GaussSeidel)}
+DEFAULT = InterfaceJacobian.name
+# names of earlier releases, refused with what replaced them
+REPLACED = {"iterative": DEFAULT, "adaptive": DEFAULT}
 
 
-MASTERS = {m.name: m for m in (Jacobi, GaussSeidel, Iterative, Adaptive)}
+def master_class(name):
+    if name in REPLACED:
+        raise ValueError(f"master {name!r} was replaced by {REPLACED[name]!r} (one Newton correction per step, "
+                         "compiled); choose one of " + ", ".join(MASTERS))
+    if name not in MASTERS:
+        raise ValueError(f"master {name!r} is not one of {', '.join(MASTERS)}")
+    return MASTERS[name]
+
+
+__all__ = ["Master", "MASTERS", "DEFAULT", "Diverged", "master_class"]

@@ -1,22 +1,30 @@
-"""The coupled FMUs of a plan as one object a master drives: all coupled outputs y in one vector,
-all coupled inputs u = L y in another, written with their time derivatives."""
+"""The coupled FMUs of a plan in the compiled stepping loop: which outputs feed which inputs (with
+the sign of the flows), which links form a power bond, what is recorded, and every failure of
+the loop turned into an exception that names the FMU, the interface and the time."""
 
 import ctypes
 
 import numpy as np
 
-from .instances import slave
+from . import stepper
+from .instances import FMUError, slave
 
 
 class Diverged(RuntimeError):
-    """The co-simulation blew up (NaN or runaway values): no result is returned."""
+    """The co-simulation blew up, or did not converge: no result is returned."""
 
 
-# Coupled outputs beyond this many SI units (m/s, N) are a blow-up, not drilling.
-RUNAWAY = 1e9
+def _array(kind, values):
+    values = list(values)
+    return (kind * max(len(values), 1))(*values)
 
 
 class Coupled:
+    """Every child FMU of a plan, coupled through one compiled :mod:`stepper`.
+
+    Coupled outputs are numbered child by child; ``links`` feed each input from one output; a
+    bond is the velocity link and the force link of one connection (its power must balance)."""
+
     def __init__(self, plan):
         self.plan = plan
         self.children = list(plan.components)
@@ -26,97 +34,100 @@ class Coupled:
         inputs = {c: [l.input for l in self.links if l.target == c] for c in self.children}
         self.output_names = [(c, n) for c in self.children for n in outputs[c]]
         self.input_names = [(c, n) for c in self.children for n in inputs[c]]
+        self.recorded = sorted({source for _, sources in plan.outputs.values() for source in sources.values()})
+        recorded = {c: [n for cc, n in self.recorded if cc == c] for c in self.children}
+        self.recorded = [(c, n) for c in self.children for n in recorded[c]]  # in the loop's order
+        self.bonds = sorted({l.bond for l in self.links})
+        self.sources = {c for c in self.children if self.slaves[c].ignores_inputs()}
+        self.source_bonds = {l.bond for l in self.links if l.source in self.sources}
+        self._keep = []  # ctypes arrays the loop points into
+        self.handle = stepper.LIBRARY.stepper_new(len(self.children), len(self.output_names), len(self.recorded),
+                                                  len(self.input_names), len(self.bonds))
+        if not self.handle:
+            raise MemoryError("the stepping loop could not be allocated")
+        for k, c in enumerate(self.children):
+            s = self.slaves[c]
+            vrs = [_array(ctypes.c_uint, (s.vr(n) for n in names)) for names in (outputs[c], recorded[c], inputs[c])]
+            self._keep += vrs
+            self._check(stepper.LIBRARY.stepper_set_unit(self.handle, k, s.component, ctypes.byref(s.functions),
+                                                         len(outputs[c]), vrs[0], len(recorded[c]), vrs[1],
+                                                         len(inputs[c]), vrs[2], int(c in self.sources)))
         index = {name: k for k, name in enumerate(self.output_names)}
-        self.y_slices, self.u_slices, start_y, start_u = {}, {}, 0, 0
-        for c in self.children:
-            self.y_slices[c] = slice(start_y, start_y + len(outputs[c]))
-            self.u_slices[c] = slice(start_u, start_u + len(inputs[c]))
-            start_y, start_u = start_y + len(outputs[c]), start_u + len(inputs[c])
-        self.L = np.zeros((len(self.input_names), len(self.output_names)))
         for k, (c, n) in enumerate(self.input_names):
             link = next(l for l in self.links if l.target == c and l.input == n)
-            self.L[k, index[(link.source, link.output)]] = link.sign
-        self.read = {c: self.slaves[c].reals(outputs[c]) for c in self.children}
-        self.write = {c: self.slaves[c].writer(inputs[c]) for c in self.children}
-        self.read_derivatives = {c: self._derivative_reader(c, outputs[c]) for c in self.children}
-        recorded = sorted({source for _, sources in plan.outputs.values() for source in sources.values()})
-        self.recorded = recorded
-        self.read_recorded = {c: self.slaves[c].reals([n for cc, n in recorded if cc == c])
-                              for c in {cc for cc, _ in recorded}}
-        self.states = {c: None for c in self.children}
-        # which children feed which: for the Gauss-Seidel order
-        self.feeds = {c: {l.target for l in self.links if l.source == c} for c in self.children}
+            stepper.LIBRARY.stepper_set_link(self.handle, k, index[(link.source, link.output)], link.sign,
+                                             int(n.endswith(".f")))
+        for k, bond in enumerate(self.bonds):
+            velocity, force = (self.input_names.index((l.target, l.input)) for l in
+                               sorted((l for l in self.links if l.bond == bond), key=lambda l: not l.input.endswith(".v")))
+            stepper.LIBRARY.stepper_set_bond(self.handle, k, velocity, force)
+        self.width = len(self.recorded) + len(stepper.ENERGIES) * len(self.bonds)
 
-    def _derivative_reader(self, child, names):
-        s = self.slaves[child]
-        n = len(names)
-        refs = (ctypes.c_uint * max(n, 1))(*[s.vr(x) for x in names])
-        orders = (ctypes.c_int * max(n, 1))(*([1] * n))
-        values = np.zeros(n)
-        pointer = values.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        call = s.fmu.fmi2GetRealOutputDerivatives
+    def __del__(self):
+        if getattr(self, "handle", None):
+            stepper.LIBRARY.stepper_free(self.handle)
 
-        def read():
-            if n:
-                s.check(call(s.component, refs, n, orders, pointer), "fmi2GetRealOutputDerivatives")
-            return values
-        return read
+    def configure(self, kind, step, tolerance, extrapolate, order):
+        positions = _array(ctypes.c_size_t, (self.children.index(c) for c in order))
+        self._check(stepper.LIBRARY.stepper_configure(self.handle, stepper.KINDS[kind], step, tolerance,
+                                                      int(extrapolate), positions))
 
-    # --- life cycle -------------------------------------------------------------------------------
     def start(self):
+        """Every FMU initialised with its parameters, the inputs consistent: the first record."""
         for c in self.children:
             self.slaves[c].start(self.plan.parameters[c])
-        # consistent start: exchange until the direct feed-through settles (a chain needs a few)
-        y = self.outputs()
-        for _ in range(len(self.children) + 1):
-            self.set_inputs(self.L @ y, np.zeros(len(self.input_names)))
-            y_next = self.outputs()
-            if np.array_equal(y_next, y):
-                break
-            y = y_next
-        return y
+        self._check(stepper.LIBRARY.stepper_start(self.handle))
+        times, records = np.zeros(1), np.zeros((1, self.width))
+        stepper.LIBRARY.stepper_record_start(self.handle, _pointer(times), _pointer(records))
+        return times, records
 
-    def outputs(self, children=None):
-        y = np.empty(len(self.output_names))
-        for c in children or self.children:
-            y[self.y_slices[c]] = self.read[c]()
-        return y
+    def run(self, until, stop_time, capacity):
+        """Steps until t >= ``until`` (never past ``stop_time``): the recorded rows."""
+        chunks, done = [], False
+        while not done:
+            times, records = np.empty(capacity), np.empty((capacity, self.width))
+            count = ctypes.c_size_t(0)
+            status = stepper.LIBRARY.stepper_run(self.handle, until, stop_time, capacity, _pointer(times),
+                                                 _pointer(records), ctypes.byref(count))
+            chunks.append((times[: count.value], records[: count.value]))
+            if status != stepper.FULL:
+                self._check(status)
+                done = True
+        return np.concatenate([t for t, _ in chunks]), np.concatenate([r for _, r in chunks])
 
-    def output_derivatives(self):
-        dy = np.empty(len(self.output_names))
-        for c in self.children:
-            dy[self.y_slices[c]] = self.read_derivatives[c]()
-        return dy
+    @property
+    def time(self):
+        return stepper.LIBRARY.stepper_time(self.handle)
 
-    def set_inputs(self, u, du, children=None):
-        for c in children or self.children:
-            part = self.u_slices[c]
-            if part.stop > part.start:
-                self.write[c](u[part], du[part])
+    def counters(self):
+        values = (ctypes.c_ulong * (len(stepper.COUNTERS) + len(self.children)))()
+        stepper.LIBRARY.stepper_counters(self.handle, values)
+        counts = dict(zip(stepper.COUNTERS, values))
+        counts["do_steps"] = dict(zip(self.children, values[len(stepper.COUNTERS):]))
+        return counts
 
-    def step(self, child, t, h):
-        self.slaves[child].do_step(t, h)
-        y = self.read[child]()
-        if not np.all(np.isfinite(y)) or np.any(np.abs(y) > RUNAWAY):
-            k = int(np.argmax(~np.isfinite(y) | (np.abs(y) > RUNAWAY)))
-            name = self.output_names[self.y_slices[child].start + k]
-            bond = next(l.bond for l in self.links if (l.source, l.output) == name)
-            raise Diverged(f"co-simulation diverged at t = {t + h:.6g} s on the interface {bond}: "
-                           f"{name[0]}.{name[1]} = {y[k]:g}")
-        return y
+    def bond_of(self, output):
+        return next(l.bond for l in self.links if (l.source, l.output) == output)
 
-    def save(self):
-        for c in self.children:
-            self.states[c] = self.slaves[c].get_state(self.states[c])
+    def _check(self, status):
+        if status == stepper.DONE:
+            return
+        message = stepper.LIBRARY.stepper_message(self.handle).decode()
+        unit, index, time, value = ctypes.c_int(), ctypes.c_long(), ctypes.c_double(), ctypes.c_double()
+        stepper.LIBRARY.stepper_failure(self.handle, ctypes.byref(unit), ctypes.byref(index), ctypes.byref(time),
+                                        ctypes.byref(value))
+        child = self.children[unit.value] if unit.value >= 0 else None
+        if status == stepper.DIVERGED:
+            c, n = self.output_names[index.value]
+            raise Diverged(f"co-simulation diverged at t = {time.value:.6g} s on the interface {self.bond_of((c, n))}: "
+                           f"{c}.{n} = {value.value:g}")
+        if status == stepper.NO_CONVERGENCE:
+            said = f" ({child}: {self.slaves[child].message()})" if child and "failed" in message else ""
+            raise Diverged(f"co-simulation failed: {message}{said}")
+        if status == stepper.FMI_ERROR:
+            raise FMUError(f"{child} ({self.slaves[child].name}): {message}: {self.slaves[child].message()}")
+        raise RuntimeError(f"stepping loop: {message}")
 
-    def restore(self):
-        for c in self.children:
-            self.slaves[c].set_state(self.states[c])
 
-    def record(self):
-        values = {}
-        for c, reader in self.read_recorded.items():
-            names = [n for cc, n in self.recorded if cc == c]
-            values.update({(c, n): v for n, v in zip(names, reader())})
-        return [values[key] for key in self.recorded]
-
+def _pointer(array):
+    return array.ctypes.data_as(ctypes.POINTER(ctypes.c_double))

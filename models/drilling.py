@@ -81,7 +81,7 @@ class BellevilleStack(PartialCompliant):
                                               unit="m", description="static compression")
         self.k_static = self.parameter("k_static", sp.diff(law(x, 0), x).subs(x, self.delta0), "N/m",
                                        description="tangent stiffness at the static compression")
-        self.set_start(self.s_rel, -self.delta0, nominal=I * disc.free_height / 2)
+        self.set_start(self.s_rel, -self.delta0 + self.s_rel_offset, nominal=I * disc.free_height / 2)
         self.delta = self.variable("delta", "m", description="compression")
         self.equation(self.delta, -self.s_rel)
         self.equation(self.f, -law(self.delta, friction_direction(-self.v_rel, SYMPY)))
@@ -152,7 +152,7 @@ class PVARDTool(Component):
 
     Parameters: I, J, zeta, mu_e, mu_s; static_load [N] the WOB it carries at rest;
     sprung_mass [kg] the top mass (the "equivalent mass" of the rubber law); with disc=None,
-    spring [1] the Table 6 spring (the LDS tool)
+    spring [1] the Table 6 spring (the LDS tool); s_rel_offset [m] the start off equilibrium
     Outputs: delta [m] stack compression
     Connectors: flange_a (top), flange_b (bottom)
     """
@@ -170,8 +170,11 @@ class PVARDTool(Component):
         mu_s = self.parameter("mu_s", mu_s, min=0.0, max=1.0, description="surface friction coefficient")
         load = self.parameter("static_load", static_load, "N", min=0.0, description="WOB carried at rest")
         mass = self.parameter("sprung_mass", sprung_mass, "kg", min=0.0, min_open=True, description="top mass")
+        self.s_rel_offset = self.parameter("s_rel_offset", 0.0, "m",
+                                           description="elongation at t = 0 beyond the static one (flange_b.s - flange_a.s)")
         self.flange_a, self.flange_b = self.flange("flange_a"), self.flange("flange_b")
         stack = self.add(BellevilleStack("stack", disc, I, J, mu_e, mu_s, static_load=load))
+        self.bind(stack.s_rel_offset, self.s_rel_offset)
         rubber = self.add(RubberDamper("rubber", zeta, stack.k_static, mass, rubbers))
         for part in (stack, rubber):
             self.connect(self.flange_a, part.flange_a)
@@ -228,6 +231,11 @@ class DrillString(Component):
         k_f = k_formation or formation_stiffness()
         d_f = damping_coefficient(zeta_formation, k_f, string.lumped_mass)
         rock = self.add(Formation("formation", k_f, d_f, load + bit.m * G, contact_loss))
+        # a start off equilibrium: elongations follow the bodies' starts (the rock is at 0 at t = 0);
+        # without the lower body the string's top is another FMU's body, bound by the system
+        if lower_body_mass is not None:
+            self.bind(pipe.s_rel_offset, bit.s_start - lower.s_start)
+        self.bind(rock.s_rel_offset, -bit.s_start)
         self.connect(top, pipe.flange_a)
         self.connect(pipe.flange_b, bit.flange_a)
         self.connect(bit.flange_b, rock.flange_a)

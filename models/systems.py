@@ -26,6 +26,7 @@ class RigidSDS(Component):
         rock = self.add(BitRock("rock", amplitude, rpm))
         self.connect(top.flange_b, drill.flange_a)
         self.connect(drill.flange_b, rock.flange)
+        self.bind(drill.string.s_rel_offset, drill.bit.s_start - top.s_start)
         self.output("x_top", top.s, "m", description="top-mass displacement from its static equilibrium, down")
         self.output("F_bit", drill.F_bit, "N", description="bit-rock force, compression positive")
 
@@ -81,6 +82,7 @@ def assemble_compliant(system, top, pvard, amplitude, rpm):
     system.connect(top.flange_b, pvard.flange_a)
     system.connect(pvard.flange_b, drill.flange_a)
     system.connect(drill.flange_b, rock.flange)
+    system.bind(pvard.s_rel_offset, drill.lower.s_start - top.s_start)
     system.output("x_top", top.s, "m", description="top-mass displacement from its static equilibrium, down")
     delta = system.output("delta_stack", pvard.delta, "m", description="stack compression, positive compressed")
     system.output("F_bit", drill.F_bit, "N", description="bit-rock force, compression positive")

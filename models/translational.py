@@ -5,6 +5,11 @@ carries the velocity ``v`` and the cut force ``f`` acting on the component, posi
 Positions are states of the bodies (``s``, measured from the static equilibrium) and of the
 compliances (``s_rel``, the elongation from the unloaded length): the bond-graph integral
 causality, which is what lets a compliant element be its own FMU.
+
+A run starts at static equilibrium unless the start parameters say otherwise: a body's
+``s_start`` and ``v_start``, a compliance's ``s_rel_offset`` (its elongation beyond the static
+one). An assembly binds each offset to the ``s_start`` of the bodies at its ends, so that a start
+off equilibrium (e.g. on the linearised periodic response) is consistent.
 """
 
 import sympy as sp
@@ -16,7 +21,8 @@ from pvard_cosim.physics.units import G
 class Mass(Component):
     """Sliding mass under gravity.
 
-    Parameters: m [kg]
+    Parameters: m [kg]; s_start [m], v_start [m/s] position (from the static equilibrium) and
+    velocity at t = 0
     States: s [m] position from the static equilibrium, v [m/s] velocity
     Connectors: flange_a (top), flange_b (bottom)
     """
@@ -28,10 +34,12 @@ class Mass(Component):
     def build(self, m, flanges, force=0.0):
         """Declare the body; ``force`` is an applied force along +s besides gravity."""
         m = self.parameter("m", m, "kg", min=0.0, min_open=True, description="mass")
+        s0 = self.parameter("s_start", 0.0, "m", description="position at t = 0, from the static equilibrium")
+        v0 = self.parameter("v_start", 0.0, "m/s", description="velocity at t = 0")
         ends = [self.flange(n) for n in flanges]
         # nominals: the study's excitation, 0.5-2 mm at up to 600 rpm (a omega ~ 0.1 m/s)
-        s = self.variable("s", "m", start=0.0, description="position from the static equilibrium, down", nominal=1e-3)
-        v = self.variable("v", "m/s", start=0.0, description="velocity, down", nominal=0.1)
+        s = self.variable("s", "m", start=s0, description="position from the static equilibrium, down", nominal=1e-3)
+        v = self.variable("v", "m/s", start=v0, description="velocity, down", nominal=0.1)
         self.equation(der(s), v)
         self.equation(m * der(v), sum(e.f for e in ends) + m * G + force)
         for end in ends:
@@ -55,11 +63,13 @@ class PartialTwoFlanges(Component):
 
 class PartialCompliant(PartialTwoFlanges):
     """A massless compliant element with its elongation ``s_rel`` as a state. A subclass that
-    carries a static load sets the start of ``s_rel`` to the deflection it causes."""
+    carries a static load starts ``s_rel`` at the deflection it causes plus ``s_rel_offset``."""
 
     def __init__(self, name):
         super().__init__(name)
-        self.s_rel = self.variable("s_rel", "m", start=0.0, description="elongation from the unloaded length")
+        self.s_rel_offset = self.parameter("s_rel_offset", 0.0, "m",
+                                           description="elongation at t = 0 beyond the static deflection")
+        self.s_rel = self.variable("s_rel", "m", start=self.s_rel_offset, description="elongation from the unloaded length")
         self.equation(der(self.s_rel), self.v_rel)
 
 
@@ -76,7 +86,7 @@ class SpringDamper(PartialCompliant):
         d = self.parameter("d", d, "N.s/m", min=0.0, description="damping")
         load = self.parameter("static_load", static_load, "N", description="compression at rest")
         # nominal: the static deflection, or a micrometre for an unloaded element
-        self.set_start(self.s_rel, -load / c, nominal=sp.Max(load / c, 1e-6))
+        self.set_start(self.s_rel, -load / c + self.s_rel_offset, nominal=sp.Max(load / c, 1e-6))
         self.equation(self.f, self.tension(c * self.s_rel + d * self.v_rel))
 
     def tension(self, linear):

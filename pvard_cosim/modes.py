@@ -1,10 +1,11 @@
-"""Natural frequencies from the linearisation at static equilibrium: the eigenvalues of the
-reference model's analytic Jacobian at rest, as frequencies, rotary speeds and damping ratios."""
+"""The linearisation at static equilibrium (the reference model's analytic Jacobian at rest):
+natural frequencies, rotary speeds and damping ratios of its modes, and its periodic response
+to the rock."""
 
 import numpy as np
 import pandas as pd
 
-from .reference.systems import make
+from .reference.systems import make, start_names
 
 
 def modes(system, parameters=None):
@@ -17,3 +18,20 @@ def modes(system, parameters=None):
     order = np.argsort(omega)
     omega, zeta = omega[order], -oscillating.real[order] / omega[order]
     return pd.DataFrame({"omega": omega, "f": omega / (2 * np.pi), "rpm": omega / (2 * np.pi) * 60, "zeta": zeta})
+
+
+def periodic_start(system, parameters=None):
+    """The state at t = 0 of the linearised system's periodic response to the rock's motion
+    a sin(omega t), as start parameters (``top.s_start``, ``top.v_start``, ...): a run started
+    there begins on the periodic orbit, up to the nonlinearity. Zero without excitation."""
+    model = make(system, parameters)
+    n = len(model.nominal)
+    omega, a = model.rock.omega, model.rock.amplitude
+    names = start_names(system)
+    if omega == 0 or a == 0:
+        return dict.fromkeys(names, 0.0)
+    by_position, by_velocity = model.rock_input()
+    # y' = A y + b_s s_rock + b_v v_rock with s_rock = Im(a e^{i omega t}), v_rock = Im(i omega a e^{i omega t})
+    response = np.linalg.solve(1j * omega * np.eye(n) - model.jacobian(0.0, np.zeros(n)),
+                               a * (by_position + 1j * omega * by_velocity))
+    return dict(zip(names, map(float, response.imag)))

@@ -39,8 +39,10 @@ def test_spring_starts_deflected_by_its_static_load():
     spring = SpringDamper("spring", 500.0, 3.0, static_load=10.0)
     model = causalize(flatten(assembly(Mass("top", 1.0), spring, Mass("bottom", 1.0))))
     start = model.start[spring.s_rel]
-    values = {spring.static_load: 10.0, spring.c: 500.0}
+    values = {spring.static_load: 10.0, spring.c: 500.0, spring.s_rel_offset: 0.0}
     assert float(start.xreplace(values)) == pytest.approx(-10.0 / 500.0)
+    # started off equilibrium, its elongation is the static one plus the offset
+    assert float(start.xreplace({**values, spring.s_rel_offset: 1e-3})) == pytest.approx(-10.0 / 500.0 + 1e-3)
 
 
 def test_two_masses_rigidly_connected_are_refused_with_the_states_and_the_remedy():

@@ -117,6 +117,12 @@ class Component:
         self.equation(symbol, expression)
         return symbol
 
+    def bind(self, symbol, expression):
+        """Bind a parameter declared earlier (by this component or a child) to an expression: a
+        Modelica modifier given once its operands exist (e.g. a sibling created later)."""
+        quantity = next(c.quantities[symbol] for c in self.walk() if symbol in c.quantities)
+        quantity.kind, quantity.start = "calculated", sp.sympify(expression)
+
     def set_start(self, symbol, start, nominal=None):
         """Change the start value (and nominal) of a quantity declared earlier (e.g. by a base class)."""
         self.quantities[symbol].start = start

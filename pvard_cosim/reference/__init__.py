@@ -17,7 +17,8 @@ SETTLE = 1e-7  # s
 
 
 def solve(system, *, stop_time, parameters=None, output_interval=1e-3, rtol=RTOL, until=None, every=None):
-    """Simulate ``system`` ("RigidSDS", "CompliantSDS", "CompliantLDS") from static equilibrium.
+    """Simulate ``system`` ("RigidSDS", "CompliantSDS", "CompliantLDS") from static equilibrium,
+    or from the start state in ``parameters`` (``top.s_start``, ``drill.bit.v_start``, ...).
 
     Returns a DataFrame with ``time, x_top, delta_stack, F_bit`` (no delta_stack for the rigid
     system), ``v_top``, and ``stroke_used`` for the LDS: the names and meaning of the FMUs.
@@ -29,7 +30,7 @@ def solve(system, *, stop_time, parameters=None, output_interval=1e-3, rtol=RTOL
     model = make(system, parameters)
     grid = np.arange(0.0, stop_time + output_interval / 2, output_interval)
     options = dict(method="Radau", jac=model.jacobian, rtol=rtol, atol=rtol * model.nominal, dense_output=True)
-    t, y, events, rows = 0.0, np.zeros(len(model.nominal)), 0, []
+    t, y, events, rows = 0.0, model.start.copy(), 0, []
     check = min(every, stop_time) if until else stop_time
 
     def sample(start, end, sol):

@@ -28,13 +28,24 @@ DEFAULTS = {
 }
 
 
+# The bodies of each system by their path in the system FMU, in the order of the state vector
+# (positions, then velocities); "<body>.s_start" and "<body>.v_start" start a run off equilibrium.
+BODIES = {"RigidSDS": ("top", "drill.bit"), "CompliantSDS": ("top", "drill.lower", "drill.bit"),
+          "CompliantLDS": ("top", "drill.lower", "drill.bit")}
+
+
+def start_names(system):
+    return [f"{body}.{kind}_start" for kind in ("s", "v") for body in BODIES[system]]
+
+
 def parameters_of(system, parameters):
     """The defaults of ``system`` updated by ``parameters``; unknown names are refused."""
     if system not in DEFAULTS:
         raise ValueError(f"system {system!r} is not one of {sorted(DEFAULTS)}")
-    unknown = sorted(set(parameters or {}) - set(DEFAULTS[system]))
+    unknown = sorted(set(parameters or {}) - set(DEFAULTS[system]) - set(start_names(system)))
     if unknown:
-        raise ValueError(f"{system} has no parameter {', '.join(unknown)}; it has {', '.join(DEFAULTS[system])}")
+        raise ValueError(f"{system} has no parameter {', '.join(unknown)}; it has {', '.join(DEFAULTS[system])} "
+                         f"(and the start state {', '.join(start_names(system))})")
     return {**DEFAULTS[system], **(parameters or {})}
 
 
@@ -47,6 +58,11 @@ class Rock:
         return self.amplitude * math.sin(self.omega * t), self.amplitude * self.omega * math.cos(self.omega * t)
 
 
+def start_of(p, bodies):
+    """The state at t = 0 from the start parameters (zero: the static equilibrium)."""
+    return np.array([float(p.get(f"{body}.{kind}_start", 0.0)) for kind in ("s", "v") for body in bodies])
+
+
 def rock_of(p):
     amplitude = check_range("amplitude", p["amplitude"], 0.0)
     return Rock(amplitude, 2 * math.pi * check_range("rpm", p["rpm"], 0.0) / 60)
@@ -56,7 +72,10 @@ class Rigid:
     """Top mass on the drill string, the bit (its one-third mass) on the formation (Figure 28).
     State: x_top, x_bit, v_top, v_bit."""
 
+    bodies = BODIES["RigidSDS"]
+
     def __init__(self, p):
+        self.start = start_of(p, self.bodies)
         self.rock = rock_of(p)
         self.weight = weight_on_bit(p["plates"])
         self.m_top, string = self.weight / G, DrillString.sds()
@@ -87,6 +106,10 @@ class Rigid:
     def outputs(self, t, y):
         return {"x_top": y[0], "F_bit": self.forces(t, y)[1], "v_top": y[2]}
 
+    def rock_input(self):
+        """d rhs / d s_rock and d rhs / d v_rock: the rock acts on the bit through the formation."""
+        return np.array([0, 0, 0, self.k_rock / self.m_bit]), np.array([0, 0, 0, self.d_rock / self.m_bit])
+
     @property
     def nominal(self):
         return np.array([1e-3, 1e-3, 0.1, 0.1])
@@ -96,7 +119,10 @@ class Compliant:
     """Top mass - p-VARD (stack with rubber damper) - lower body - drill string - bit -
     formation (Figure 29). State: x_top, x_lower, x_bit, v_top, v_lower, v_bit."""
 
+    bodies = BODIES["CompliantSDS"]
+
     def __init__(self, p, disc, top_load, top_mass, rubbers):
+        self.start = start_of(p, self.bodies)
         self.rock = rock_of(p)
         self.stack = SpringStack(disc, p["I"], p["J"], p["mu_e"], p["mu_s"])
         self.top_load, self.m_top, self.m_lower = top_load, top_mass, LOWER_BODY_MASS
@@ -148,6 +174,11 @@ class Compliant:
         tool, string, bit = self.forces(t, y)
         delta = self.delta0 + y[0] - y[1]
         return {"x_top": y[0], "delta_stack": delta, "F_bit": bit, "v_top": y[3]}
+
+    def rock_input(self):
+        """d rhs / d s_rock and d rhs / d v_rock: the rock acts on the bit through the formation."""
+        return (np.array([0, 0, 0, 0, 0, self.k_rock / self.m_bit]),
+                np.array([0, 0, 0, 0, 0, self.d_rock / self.m_bit]))
 
     @property
     def nominal(self):

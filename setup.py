@@ -23,6 +23,6 @@ setup(
     ext_modules=[Extension("pvard_cosim.master._stepper", ["pvard_cosim/master/stepper.c"],
                            include_dirs=["pvard_cosim/fmu/runtime"],
                            extra_compile_args=[] if sys.platform == "win32" else
-                           ["-std=c99", "-O2", "-Wall", "-Wextra", "-fvisibility=hidden"])],
+                           ["-std=c11", "-O2", "-Wall", "-Wextra", "-fvisibility=hidden"])],
     cmdclass={"build_ext": SharedLibrary},
 )

@@ -63,8 +63,10 @@ def cmd_study(args):
     import pandas as pd
 
     from . import sweep
+    from .master.algorithms import master_class
     from .modes import modes
 
+    default_step = master_class(sweep.MASTER).default_step
     out = Path(args.out)
     lines = ["# pvard-cosim study report", "", "## Disc-spring curves (study Figures 20, 40-43)", ""]
     for number in spring_curves.FIGURES:
@@ -72,7 +74,7 @@ def cmd_study(args):
         lines.append(f"- Figure {number}: `{png.relative_to(out)}`, data `{csv.relative_to(out)}`")
     grid = {"zeta": list(STUDY_ZETAS), "rpm": [float(r) for r in range(0, 601, args.rpm_step)]}
     base = {"I": 20, "J": 1, "amplitude": 0.5e-3}
-    options = dict(master=sweep.MASTER, step=sweep.STEP, scheduler=args.scheduler, store=out / "figure33.csv")
+    options = dict(scheduler=args.scheduler, store=out / "figure33.csv")
     coarse = sweep.run("CompliantSDS", grid, base=base, **options)
     # each curve's peak located to --refine rpm: up to three speeds either side of its coarse peak
     offsets = [k * args.refine for k in (-3, -2, -1, 1, 2, 3) if 0 < abs(k) * args.refine <= args.rpm_step / 2]
@@ -86,7 +88,8 @@ def cmd_study(args):
     lowest = modes("CompliantSDS", base).iloc[0]
     lines += ["", "## Figure 33: top-displacement amplitude against rotary speed", "",
               f"`{png.relative_to(out)}`, data `figure33.csv` (co-simulated: {sweep.MASTER} master, "
-              f"H = {sweep.STEP * 1e3:g} ms). Lowest natural frequency at static equilibrium: "
+              f"at most {default_step * 1e3:g} ms, {sweep.SAMPLES} samples per revolution or more). "
+              f"Lowest natural frequency at static equilibrium: "
               f"{lowest['rpm']:.0f} rpm (its damping ratio is zeta / 3: three rubbers in series).", "",
               "| zeta | resonance [rpm] | peak amplitude [mm] | stack flat at [rpm] | periodic | failed |",
               "|---|---|---|---|---|---|"]
@@ -102,7 +105,7 @@ def cmd_study(args):
     sample = {float(curve.loc[curve["x_top_amplitude"].idxmax(), "rpm"])}
     sample |= {float(speeds[abs(speeds - target).argmin()]) for target in (100.0, 450.0)}
     checked = sweep.run("CompliantSDS", {"zeta": [0.15], "rpm": sorted(sample)},
-                        base={"I": 20, "J": 1, "amplitude": 0.5e-3}, reference=True, progress=False)
+                        base={"I": 20, "J": 1, "amplitude": 0.5e-3}, engine="reference", progress=False)
     lines += ["", "## Validation of a sample against the reference ODE", "",
               "| zeta | rpm | co-simulated [mm] | reference [mm] | error |", "|---|---|---|---|---|"]
     for _, ref in checked.iterrows():
@@ -197,7 +200,7 @@ def cmd_sweep(args):
     for system in systems:
         store = out / (f"{name}.csv" if len(systems) == 1 else f"{name}_{system}.csv")
         table = sweep.run(system, config["grid"], base=config["base"], master=config["master"], step=config["step"],
-                          scheduler=args.scheduler, store=store, reference=args.reference)
+                          engine=args.engine, scheduler=args.scheduler, store=store)
         tables.append(table.assign(system=system))
         print(store)
     print(plots.sweep_figure(pd.concat(tables, ignore_index=True), out / f"{name}.png", f"{' vs '.join(systems)} ({name})",
@@ -266,15 +269,15 @@ def build_parser():
                        help="also win64 and darwin64 via zig (default: when the cross extra is installed)")
     build.set_defaults(run=cmd_build)
 
-    from .master import MASTERS
-    from .sweep import MASTER as SWEEP_MASTER, STEP as SWEEP_STEP
+    from .master import DEFAULT, MASTERS
+    from .sweep import ENGINES
 
     simulate = verbs.add_parser("simulate", help="co-simulate a system's component FMUs into a CSV")
     simulate.add_argument("system", choices=["RigidSDS", "CompliantSDS", "CompliantLDS"])
-    simulate.add_argument("--master", choices=list(MASTERS), default="gauss-seidel")
-    simulate.add_argument("--step", type=float, default=1e-3, help="communication step [s] (default 1e-3)")
+    simulate.add_argument("--master", choices=list(MASTERS), default=DEFAULT, help=f"(default {DEFAULT})")
+    simulate.add_argument("--step", type=float, help="communication step [s] (default: the master's, 1e-3)")
     simulate.add_argument("--stop-time", type=float, default=5.0, help="[s] (default 5)")
-    simulate.add_argument("--tolerance", type=float, help="of the iterative and adaptive masters")
+    simulate.add_argument("--tolerance", type=float, help="of the ijcsa master's coupling (default 1e-5)")
     simulate.add_argument("--set", type=_assignment, action="append", metavar="NAME=VALUE", help="a parameter")
     simulate.add_argument("--reference", action="store_true", help="solve the reference ODE instead")
     simulate.add_argument("--out", default="simulation.csv")
@@ -292,7 +295,8 @@ def build_parser():
     sweep.add_argument("--scheduler", help="'local' for a Dask LocalCluster, or a Dask scheduler address "
                                            "(default: a local process pool)")
     sweep.add_argument("--out", default="sweeps", help="output folder (default sweeps)")
-    sweep.add_argument("--reference", action="store_true", help="sweep the reference ODE instead")
+    sweep.add_argument("--engine", choices=ENGINES, default="cosimulation",
+                       help="the component FMUs co-simulated (default), the system FMU, or the reference ODE")
     sweep.set_defaults(run=cmd_sweep)
 
     modes = verbs.add_parser("modes", help="natural frequencies at static equilibrium (linearisation)")
@@ -308,15 +312,15 @@ def build_parser():
     operating.add_argument("--y-range", type=float, nargs=2, default=(0.2e-3, 2e-3), metavar=("FROM", "TO"))
     operating.add_argument("--points", type=int, default=12, help="per axis (default 12)")
     operating.add_argument("--set", type=_assignment, action="append", metavar="NAME=VALUE", help="a parameter")
-    operating.add_argument("--master", choices=list(MASTERS), default=SWEEP_MASTER)
-    operating.add_argument("--step", type=float, default=SWEEP_STEP)
+    operating.add_argument("--master", choices=list(MASTERS), default=DEFAULT)
+    operating.add_argument("--step", type=float, help="largest communication step [s] (default: the master's)")
     operating.add_argument("--scheduler")
     operating.add_argument("--out", default="maps")
     operating.set_defaults(run=cmd_map)
 
     study = verbs.add_parser("study", help="the main job: every report, into one folder")
     study.add_argument("--out", default="results", help="output folder (default results)")
-    study.add_argument("--rpm-step", type=int, default=60, help="rotary-speed spacing of the sweep (default 60 rpm)")
+    study.add_argument("--rpm-step", type=int, default=10, help="rotary-speed spacing of the sweep (default 10 rpm)")
     study.add_argument("--refine", type=int, default=10,
                        help="spacing of the extra speeds around each curve's peak (default 10 rpm; 0: none)")
     study.add_argument("--scheduler", help="as for sweep (default: a local process pool)")

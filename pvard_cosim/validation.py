@@ -34,20 +34,21 @@ class Case:
 
 
 CASES = (
-    Case("compliant", "CompliantSDS", {}, 3.0, 0.01, 1e-3, ("gauss-seidel", "iterative", "adaptive")),
+    Case("compliant", "CompliantSDS", {}, 3.0, 0.01, 1e-3, ("ijcsa",)),
     # the study's flat-stack case: the stack reaches flat at the crests of the response
-    Case("flat stack", "CompliantSDS", {"amplitude": 2e-3}, 3.0, 0.02, 1e-3, ("iterative", "adaptive"),
+    Case("flat stack", "CompliantSDS", {"amplitude": 2e-3}, 3.0, 0.02, 1e-3, ("ijcsa",),
          "At the crests the stack goes flat and its stiffness jumps from ~6e4 N/m to the string's 1.5e8 N/m "
          "between the top mass (TopDrive FMU) and the 10 kg lower body (DrillString FMU): a 4000 rad/s mode "
-         "across an FMU boundary, which an explicit fixed-step exchange cannot follow unless H is far below "
-         "1/4000 s. Jacobi and Gauss-Seidel then return garbage or blow up; the iterative master (rollback "
-         "and repeat) and the adaptive one (error estimate, rollback, smaller steps through the flat phase) "
-         "do not."),
-    Case("rigid", "RigidSDS", {}, 1.0, 0.01, 1e-4, ("iterative", "adaptive"),
+         "across an FMU boundary, which an explicit exchange cannot follow unless H is far below 1/4000 s. "
+         "Jacobi and Gauss-Seidel then make up energy at the contact and are refused (Diverged) or wrong; the "
+         "interface-Jacobian master solves the exchange with Newton's method (its ramps are A-stable), "
+         "re-measures the interface Jacobian when the stack stiffens and halves the steps that do not converge."),
+    Case("rigid", "RigidSDS", {}, 1.0, 0.01, 1e-3, ("ijcsa",),
          "Without the p-VARD the 115 kg top mass (TopDrive FMU) sits directly on the 1.5e8 N/m string "
-         "(RigidDrillString FMU): omega = 1060 rad/s across the boundary. Recommended: the adaptive master "
-         "(from H = 1 ms), or the monolithic RigidSDS FMU."),
-    Case("LDS", "CompliantLDS", {}, 3.0, 0.01, 1e-3, ("iterative", "adaptive")),
+         "(RigidDrillString FMU): omega = 1060 rad/s across the boundary, rung by the impulsive start and damped "
+         "at zeta = 0.0004. The explicit masters need H well below 1e-4 s; the interface-Jacobian master stays "
+         "stable at any step and meets 1 % at 1 ms."),
+    Case("LDS", "CompliantLDS", {}, 3.0, 0.01, 1e-3, ("ijcsa",)),
 )
 
 

@@ -11,6 +11,8 @@ from fmu_helpers import fmu_path
 from pvard_cosim import cosimulate, reference
 from pvard_cosim.archives import check_members
 from pvard_cosim.master import Diverged, export_ssp, plan
+from pvard_cosim.master.instances import FMUError
+from pvard_cosim.validation import CASES, amplitude
 
 
 def test_the_coupling_comes_from_the_connections_and_the_causality():
@@ -28,6 +30,14 @@ def test_component_parameters_follow_the_system_bindings():
     assert parameters["top"]["plates"] == 5
     assert parameters["pvard"]["I"] == 12 and parameters["pvard"]["static_load"] == pytest.approx(weight)
     assert parameters["drill"]["static_load"] == pytest.approx(weight)
+
+
+def test_a_start_off_equilibrium_deflects_the_stack_between_the_bodies_in_other_fmus():
+    # the stack joins the top (TopDrive FMU) and the lower body (DrillString FMU): its start
+    # elongation is bound to theirs, so the component FMUs start where the system FMU starts
+    parameters = plan("CompliantSDS", {"top.s_start": 1e-3, "drill.lower.s_start": 3e-4}).parameters
+    assert parameters["top"]["s_start"] == 1e-3 and parameters["drill"]["lower.s_start"] == 3e-4
+    assert parameters["pvard"]["s_rel_offset"] == pytest.approx(3e-4 - 1e-3)
 
 
 def test_co_simulation_starts_where_the_system_fmu_starts():
@@ -55,10 +65,23 @@ def test_fixed_step_masters_converge_at_first_order(master, compliant_reference)
     assert 0.8 <= order <= 1.3
 
 
-def test_iterative_master_meets_the_one_percent_target_at_one_millisecond(compliant_reference):
-    run = cosimulate("CompliantSDS", master="iterative", step=1e-3, stop_time=1.0)
-    assert error(run, compliant_reference) < 0.01
-    assert run.attrs["master"]["rejected"] > 0  # it did roll back and iterate
+@pytest.mark.parametrize("case", CASES, ids=lambda case: case.name)
+def test_the_default_master_meets_the_validation_target_of_every_case(case):
+    # the default path is the product: no master, no step, no tolerance given
+    ref = reference.solve(case.system, stop_time=case.stop_time, parameters=case.parameters)
+    run = cosimulate(case.system, stop_time=case.stop_time, parameters=case.parameters)
+    since = case.stop_time - min(1.0, case.stop_time / 3)
+    assert abs(amplitude(run, since) / amplitude(ref, since) - 1) <= case.target
+
+
+def test_the_interface_jacobian_master_costs_at_most_three_fmu_steps_per_macro_step(compliant_reference):
+    # the issue's cost target: a predictor pass and mostly one Newton correction, Jacobians
+    # measured rarely; the rock (a source) steps once per macro step
+    run = cosimulate("CompliantSDS", stop_time=1.0)
+    counters = run.attrs["master"]
+    assert sum(counters["do_steps"].values()) <= 3 * len(counters["do_steps"]) * counters["steps"]
+    assert counters["do_steps"]["rock"] == counters["steps"]
+    assert error(run, compliant_reference) < 1e-3
 
 
 FLAT = {"amplitude": 2e-3}  # at 200 rpm the stack goes flat at the crests
@@ -71,28 +94,38 @@ def flat_reference():
     return ref
 
 
-def test_adaptive_master_rejects_and_recovers_in_the_flat_stack_case(flat_reference):
-    run = cosimulate("CompliantSDS", master="adaptive", step=1e-3, stop_time=1.2, parameters=FLAT, tolerance=1e-4)
-    assert run.attrs["master"]["rejected"] > 0
+def test_at_a_flat_stack_the_default_master_halves_the_steps_that_do_not_converge(flat_reference):
+    run = cosimulate("CompliantSDS", stop_time=1.2, parameters=FLAT)
+    counters = run.attrs["master"]
+    assert counters["rejected"] > 0 and counters["jacobians"] > 1  # rolled back, Jacobians refreshed
     assert error(run, flat_reference) < 0.02
 
 
-def test_iterative_master_halves_the_steps_whose_fixed_point_diverges(flat_reference):
-    # at 2 ms the flat stack makes the Gauss-Seidel fixed point diverge at the crests; without
-    # halving those steps the iteration stopped on garbage (a 1.3 m amplitude at zeta = 0.05)
-    run = cosimulate("CompliantSDS", master="iterative", step=2e-3, stop_time=1.2, parameters=FLAT)
-    assert run.attrs["master"]["steps"] > round(1.2 / 2e-3)
-    assert error(run, flat_reference) < 0.02
+def test_a_coupling_that_creates_energy_no_source_explains_is_refused():
+    # Gauss-Seidel at 1 ms through the flat stack: the explicit exchange pumps energy into the
+    # stiff contact; the run is refused instead of returning metres of motion
+    with pytest.raises(Diverged, match=r"diverged between t = [\d.]+ and [\d.]+ s: the coupling's energy residual is "
+                                       r"[\d.e+]+ J \([\d.e+]+ J on the interface \w+\.flange_\w <-> \w+\.flange"):
+        cosimulate("CompliantSDS", master="gauss-seidel", step=1e-3, stop_time=3.0, parameters=FLAT)
 
 
 def test_a_blow_up_raises_with_the_time_and_the_interface():
-    with pytest.raises(Diverged, match=r"diverged at t = [\d.]+ s on the interface \w+\.flange_\w <-> \w+\.flange"):
+    with pytest.raises(Diverged, match=r"diverged (at t = [\d.]+ s|between t = [\d.]+ and [\d.]+ s)\b.* on the "
+                                       r"interface \w+\.flange_\w <-> \w+\.flange"):
         cosimulate("CompliantSDS", master="jacobi", step=1e-3, stop_time=3.0, extrapolation="derivative")
 
 
+def test_an_fmu_that_refuses_a_value_says_so_in_its_own_words():
+    # the lower body's mass is the DrillString FMU's: its message, not another FMU's, is reported
+    with pytest.raises(FMUError, match=r'DrillString: \w+ failed: .*"lower\.m" = 0 is outside the allowed range'):
+        cosimulate("CompliantSDS", stop_time=0.1, parameters={"drill.lower.m": 0.0})
+
+
 @pytest.mark.parametrize("options, message", [
-    ({"master": "euler"}, "master 'euler' is not one of"),
+    ({"master": "euler"}, "master 'euler' is not one of ijcsa, jacobi, gauss-seidel"),
+    ({"master": "iterative"}, "master 'iterative' was replaced by 'ijcsa'"),
     ({"step": 0.0}, "step = 0.0 must be > 0 s"),
+    ({"step": 1e-3, "output_interval": 2.5e-3}, r"output_interval = 0.0025 s must be a whole multiple of the step"),
     ({"parameters": {"speed": 1.0}}, "CompliantSDS has no parameter speed"),
 ])
 def test_bad_requests_are_refused(options, message):

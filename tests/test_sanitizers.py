@@ -1,16 +1,19 @@
-"""The generated C of the real FMUs under AddressSanitizer and UndefinedBehaviorSanitizer: every
-system simulated as Co-Simulation and Model Exchange, through the flat stack and a refused
-parameter, with any sanitizer report failing the run. (The runtime alone is also run under
-valgrind with a C importer in test_runtime.py.)"""
+"""The generated C of the real FMUs, and the masters' stepping loop, under AddressSanitizer and
+UndefinedBehaviorSanitizer: every system simulated as Co-Simulation and Model Exchange, through
+the flat stack and a refused parameter; every master through rollback, a refusal and a blow-up;
+any sanitizer report fails the run. (The runtime alone is also run under valgrind with a C
+importer in test_runtime.py.)"""
 
 import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 
 from pvard_cosim.fmu import build
+from pvard_cosim.fmu.build import RUNTIME
 from pvard_cosim.models.fmus import ALL
 
 SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g", "-O1"]
@@ -47,3 +50,36 @@ def test_system_fmu_is_sanitizer_clean(name, extra, tmp_path):
     assert done.returncode == 0, report[-3000:]
     assert "AddressSanitizer" not in report and "runtime error" not in report, report[-3000:]
     assert "refused" in done.stdout
+
+
+MASTERS_DRIVER = textwrap.dedent("""
+    from pvard_cosim import cosimulate
+    from pvard_cosim.master import Diverged
+    from pvard_cosim.master.instances import FMUError
+    for system in ("CompliantSDS", "RigidSDS", "CompliantLDS"):
+        cosimulate(system, stop_time=0.3)
+    cosimulate("CompliantSDS", stop_time=0.5, parameters={"amplitude": 2e-3})  # rollback, Jacobians
+    for master in ("jacobi", "gauss-seidel"):
+        cosimulate("CompliantSDS", master=master, step=1e-3, stop_time=0.3)
+    for refused in (dict(master="gauss-seidel", step=1e-3, stop_time=3.0, parameters={"amplitude": 2e-3}),
+                    dict(master="jacobi", step=1e-3, stop_time=3.0, extrapolation="derivative"),
+                    dict(stop_time=0.1, parameters={"drill.lower.m": 0.0})):
+        try:
+            cosimulate("CompliantSDS", **refused)
+        except (Diverged, FMUError):
+            print("refused")
+""")
+
+
+@pytest.mark.skipif(libasan() is None, reason="gcc's libasan is not installed")
+def test_the_stepping_loop_is_sanitizer_clean(tmp_path):
+    source = Path(__file__).resolve().parents[1] / "pvard_cosim" / "master" / "stepper.c"
+    library = tmp_path / "stepper.so"
+    subprocess.run(["gcc", "-std=c11", *SANITIZE, "-fPIC", "-shared", f"-I{RUNTIME}", str(source), "-o", str(library),
+                    "-lm"], check=True)
+    env = {**os.environ, "LD_PRELOAD": libasan(), "PVARD_STEPPER": str(library),
+           "ASAN_OPTIONS": "detect_leaks=0:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=1"}
+    done = subprocess.run([sys.executable, "-c", MASTERS_DRIVER], env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "AddressSanitizer" not in done.stderr and "runtime error" not in done.stderr, done.stderr[-3000:]
+    assert done.stdout.count("refused") == 3

@@ -11,15 +11,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pvard_cosim import sweep
+from pvard_cosim import cosimulate, sweep
 from pvard_cosim.modes import modes
 from pvard_cosim.physics import spring
 from pvard_cosim.sweep.config import load
-from pvard_cosim.sweep.metrics import settled_time
+from pvard_cosim.sweep.metrics import SETTLE, persistence, settled_time
 
 BASE = {"I": 20, "J": 1}
 METRICS = ["x_top_amplitude", "delta_stack_min", "delta_stack_max", "F_bit_min", "F_bit_mean", "F_bit_max",
-           "stroke_used", "energy_dissipated_per_cycle", "settled_time"]
+           "stroke_used", "energy_dissipated_per_cycle", "energy_error", "settled_time"]
 
 
 @pytest.mark.parametrize("grid, message", [
@@ -48,7 +48,7 @@ def test_an_interrupted_sweep_resumes_to_the_uninterrupted_result(tmp_path):
     grid = {"rpm": [120.0, 180.0, 240.0, 300.0]}
     store = tmp_path / "sweep.csv"
     script = (f"from pvard_cosim import sweep; sweep.run('CompliantSDS', {grid!r}, store={str(store)!r}, "
-              "progress=False, master='gauss-seidel')")
+              "progress=False)")
     process = subprocess.Popen([sys.executable, "-c", script])
     deadline = time.time() + 300
     while time.time() < deadline and (not store.exists() or store.read_text().count("\n") < 2):
@@ -57,8 +57,8 @@ def test_an_interrupted_sweep_resumes_to_the_uninterrupted_result(tmp_path):
     process.wait()
     done = pd.read_csv(store)
     assert 1 <= len(done) < 4  # killed part-way
-    resumed = sweep.run("CompliantSDS", grid, store=store, progress=False, master="gauss-seidel")
-    fresh = sweep.run("CompliantSDS", grid, progress=False, master="gauss-seidel")
+    resumed = sweep.run("CompliantSDS", grid, store=store, progress=False)
+    fresh = sweep.run("CompliantSDS", grid, progress=False)
     assert len(pd.read_csv(store)) == 4  # only the missing points were added
     pd.testing.assert_frame_equal(resumed[["rpm"] + METRICS], fresh[["rpm"] + METRICS], rtol=1e-12)
 
@@ -76,8 +76,7 @@ def test_resonance_rises_with_J_and_falls_with_I_and_with_plates():
 def test_the_swept_peak_sits_at_the_lowest_mode_and_damping_lowers_it():
     mode = lowest_mode()
     speeds = [0.8 * mode, mode, 1.2 * mode]
-    table = sweep.run("CompliantSDS", {"zeta": [0.15, 0.45], "rpm": speeds}, master="iterative", step=2e-3,
-                      progress=False)
+    table = sweep.run("CompliantSDS", {"zeta": [0.15, 0.45], "rpm": speeds}, progress=False)
     light, heavy = (table[table["zeta"] == z].set_index("rpm")["x_top_amplitude"] for z in (0.15, 0.45))
     assert light.idxmax() == pytest.approx(mode)
     assert heavy.max() < light.max()
@@ -85,37 +84,90 @@ def test_the_swept_peak_sits_at_the_lowest_mode_and_damping_lowers_it():
 
 def test_below_flattening_the_amplitude_scales_with_the_excitation():
     # away from resonance the response is linear: twice the rock amplitude, twice the top's
-    table = sweep.run("CompliantSDS", {"amplitude": [0.25e-3, 0.5e-3]}, base={"rpm": 150.0}, master="iterative",
-                      step=2e-3, progress=False)
+    table = sweep.run("CompliantSDS", {"amplitude": [0.25e-3, 0.5e-3]}, base={"rpm": 150.0}, progress=False)
     small, large = table.sort_values("amplitude")["x_top_amplitude"]
     assert large / small == pytest.approx(2.0, rel=0.02)
 
 
 def test_co_simulated_and_reference_sweeps_agree():
     grid = {"rpm": [150.0, 300.0]}
-    cosimulated = sweep.run("CompliantSDS", grid, master="iterative", step=1e-3, progress=False)
-    reference = sweep.run("CompliantSDS", grid, reference=True, progress=False)
+    cosimulated = sweep.run("CompliantSDS", grid, progress=False)
+    reference = sweep.run("CompliantSDS", grid, engine="reference", progress=False)
     np.testing.assert_allclose(cosimulated["x_top_amplitude"], reference["x_top_amplitude"], rtol=0.01)
     np.testing.assert_allclose(cosimulated["F_bit_mean"], reference["F_bit_mean"], rtol=1e-3)
 
 
-def test_a_steady_sine_sampled_out_of_step_with_its_period_counts_as_settled():
-    # 2 ms samples and a 1/6 s revolution: boundaries fall between samples and drift; the exact
-    # revolution means keep the cycle-to-cycle change far below SETTLE anyway
-    period = 60.0 / 360.0
-    t = np.arange(0.0, 3.0 + 1e-9, 2e-3)
-    steady = pd.DataFrame({"time": t, "x_top": 1e-3 + 2.7e-4 * np.sin(2 * np.pi * t / period + 0.3)})
-    assert settled_time(steady, period) == pytest.approx(period)
-    growing = steady.assign(x_top=steady["x_top"] * (1 + 0.01 * t))  # 1 % per second: not periodic
-    assert np.isnan(settled_time(growing, period))
+MODE = pd.DataFrame({"omega": [20.0], "zeta": [0.02]})  # a lightly damped mode, decay rate 0.4 / s
+
+
+def test_a_decaying_transient_is_waited_out_until_its_remainder_is_below_the_settle_threshold():
+    # a steady response plus a free transient of the mode: settled once what the transient still
+    # has to change (its size at the start of a revolution) is below SETTLE of the amplitude, two
+    # revolutions running: between the moment it is and three revolutions later
+    period, amplitude, transient = 0.3, 1e-3, 3e-4
+    decay, omega = 0.02 * 20.0, 20.0 * np.sqrt(1 - 0.02**2)
+    t = np.arange(0.0, 40.0 + 1e-9, period / 100)
+    x = amplitude * np.sin(2 * np.pi * t / period) + transient * np.exp(-decay * t) * np.sin(omega * t)
+    settled = settled_time(pd.DataFrame({"time": t, "x_top": x}), period, persistence(MODE, period))
+    gone = np.log(transient / (SETTLE * amplitude)) / decay  # when the transient is down to SETTLE
+    assert gone <= settled <= gone + 3 * period
+    steady = pd.DataFrame({"time": t, "x_top": amplitude * np.sin(2 * np.pi * t / period)})
+    assert settled_time(steady, period, persistence(MODE, period)) == pytest.approx(3 * period)
+
+
+def test_a_periodic_start_reaches_the_steady_state_of_a_long_run_from_rest_sooner():
+    point = {"zeta": 0.15, "rpm": 200.0}
+    rows = {start: sweep.simulate_point("CompliantSDS", point, start=start) for start in sweep.STARTS}
+    assert rows["periodic"]["simulated_time"] < rows["rest"]["simulated_time"]
+    long = cosimulate("CompliantSDS", stop_time=30.0, parameters=point, step=sweep.sampling_step(0.3, 1e-3))
+    last = long[long["time"] >= 30.0 - 0.3 - 1e-9]
+    assert rows["periodic"]["x_top_amplitude"] == pytest.approx(np.ptp(last["x_top"]) / 2, rel=SETTLE)
+
+
+def test_the_explicit_masters_rows_are_flagged_where_their_energy_residual_shows_them_wrong():
+    # the grid: Gauss-Seidel at 1 ms gave metres at 100 rpm, flagged converged; now each
+    # point is within 2 % of the reference or flagged (its error names what failed)
+    grid = {"rpm": [100.0, 150.0, 250.0, 325.0, 350.0]}
+    base = {"I": 20, "J": 2, "plates": 4, "zeta": 0.1, "amplitude": 0.2e-3}
+    explicit = sweep.run("CompliantSDS", grid, base=base, master="gauss-seidel", step=1e-3, progress=False)
+    flagged = sweep.failed(explicit)
+    assert not explicit.loc[flagged, "converged"].any()
+    if not flagged.all():
+        right = sweep.run("CompliantSDS", {"rpm": list(explicit.loc[~flagged, "rpm"])}, base=base, engine="reference",
+                          progress=False)
+        np.testing.assert_allclose(explicit.loc[~flagged, "x_top_amplitude"], right["x_top_amplitude"], rtol=0.02)
+    default = sweep.run("CompliantSDS", grid, base=base, progress=False)
+    assert not sweep.failed(default).any() and default["converged"].all()
+
+
+def test_an_inaccurate_coupling_is_flagged_by_its_energy_residual():
+    # Gauss-Seidel at 1 ms at the compliant default: no blow-up, but 5 % off the reference
+    point = {"rpm": 200.0}
+    explicit = sweep.simulate_point("CompliantSDS", point, master="gauss-seidel", step=1e-3)
+    reference = sweep.simulate_point("CompliantSDS", point, engine="reference")
+    assert abs(explicit["x_top_amplitude"] / reference["x_top_amplitude"] - 1) > 0.02
+    assert "energy residual" in explicit["error"] and not explicit["converged"]
+
+
+def test_an_fmi_error_becomes_a_failed_row(monkeypatch):
+    from fmpy.fmi1 import FMICallException
+
+    import pvard_cosim
+
+    def refuse(*args, **kwargs):
+        raise FMICallException(function="fmi2DoStep", status=3)
+
+    monkeypatch.setattr(pvard_cosim, "cosimulate", refuse)
+    row = sweep.simulate_point("CompliantSDS", {"rpm": 200.0})
+    assert "fmi2DoStep" in row["error"] and not row["converged"] and np.isnan(row["x_top_amplitude"])
 
 
 def test_a_point_that_fails_is_kept_with_its_error_and_the_sweep_goes_on(tmp_path):
-    # Jacobi at 1 ms diverges on the rigid system (validation.md); the other master does not
+    # Jacobi at 1 ms diverges on the rigid system (validation.md); the default master does not
     table = sweep.run("RigidSDS", {"rpm": [3000.0]}, master="jacobi", step=1e-3, store=tmp_path / "rigid.csv",
                       progress=False)
     row = table.iloc[0]
-    assert "diverged at t =" in row["error"] and not row["converged"] and np.isnan(row["x_top_amplitude"])
+    assert "diverged" in row["error"] and not row["converged"] and np.isnan(row["x_top_amplitude"])
     assert len(pd.read_csv(tmp_path / "rigid.csv")) == 1  # recorded: a resumed sweep does not redo it
 
 

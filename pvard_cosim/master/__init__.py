@@ -1,6 +1,6 @@
 """Co-simulation masters on fmpy for the component FMUs of a system.
 
-    pvard_cosim.cosimulate("CompliantSDS", master="adaptive", step=1e-3, stop_time=5.0)
+    pvard_cosim.cosimulate("CompliantSDS", stop_time=5.0)
 """
 
 import numpy as np
@@ -9,30 +9,44 @@ import sympy as sp
 
 from .algorithms import DEFAULT, MASTERS, Master, master_class
 from .coupled import Diverged
-from .coupling import plan
+from .coupling import plan, system_plan
 from .ssp import export_ssp
 
 
 def cosimulate(system, *, master=DEFAULT, step=None, stop_time, parameters=None, tolerance=None,
-               extrapolation=None, until=None, every=None):
+               extrapolation=None, output_interval=None, until=None, every=None):
     """Co-simulate ``system``'s component FMUs; a DataFrame with ``time``, the system outputs
     (``x_top``, ``delta_stack``, ``F_bit``, ...: the names and meaning of the system FMU) and,
-    cumulative from t = 0 [J], ``coupling_energy`` (what the coupling created: zero for a
-    perfect exchange) and ``source_energy`` (what the rock put in). The default master and step
+    cumulative from t = 0 [J], ``energy_residual`` (the coupling's energy residual: zero for a
+    perfect exchange), ``energy_exchanged`` (what the couplings carried) and ``energy_source``
+    (what the rock put in). The default master and step
     meet the validation targets (validation.md). The run is kept as ``result.attrs["master"]``
     (counters: steps, rejected, passes, jacobians, do_steps per FMU, wall_time). With
     ``until(frame) -> bool``, checked every ``every`` seconds of simulated time, the run ends at
     the first check that returns true (or at ``stop_time``). A run that blows up, does not
     converge, or whose coupling creates energy no source explains raises :class:`Diverged`."""
     kind = master_class(master)
+    return _run(kind, plan(system, parameters), step, tolerance, extrapolation, output_interval, stop_time, until,
+                every, master)
+
+
+def simulate_system_fmu(system, *, stop_time, parameters=None, output_interval=1e-3, until=None, every=None):
+    """The system FMU alone, stepped at ``output_interval`` by the same compiled loop as
+    :func:`cosimulate` (its RODAS4 integrates across the steps): the physical floor of the
+    co-simulation, same frame and checks. ``parameters``: the system FMU's names."""
+    return _run(master_class(DEFAULT), system_plan(system, parameters), output_interval, None, None, None, stop_time,
+                until, every, "system FMU")
+
+
+def _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, name):
     if until is not None and not (every or 0) > 0:
         raise ValueError(f"every = {every} must be > 0 s when until is given")
-    the_plan = plan(system, parameters)
-    runner = kind(the_plan, step, tolerance, extrapolation)
+    runner = kind(the_plan, step, tolerance, extrapolation, output_interval)
     frame_of = _frames(the_plan, runner)
     times, records = runner.run(stop_time, until and (lambda t, r: until(frame_of(t, r))), every)
     result = frame_of(times, records)
-    result.attrs["master"] = {"name": master, "step": runner.step, "tolerance": runner.tolerance,
+    result.attrs["master"] = {"name": name, "step": runner.step, "tolerance": runner.tolerance,
+                              "output_interval": runner.output_interval,
                               "extrapolation": runner.extrapolation, **runner.counters()}
     return result
 
@@ -50,10 +64,10 @@ def _frames(the_plan, runner):
         columns = {"time": times}
         for name, (function, indices) in functions.items():
             columns[name] = np.broadcast_to(function(*[records[:, k] for k in indices]), times.shape).astype(float)
-        columns["coupling_energy"] = runner.energies.coupling(records)
-        columns["source_energy"] = runner.energies.source(records)
+        if runner.coupled.bonds:
+            columns.update(runner.energies.columns(records))
         return pd.DataFrame(columns)
     return frame_of
 
 
-__all__ = ["cosimulate", "Diverged", "export_ssp", "Master", "MASTERS", "plan"]
+__all__ = ["cosimulate", "simulate_system_fmu", "Diverged", "export_ssp", "Master", "MASTERS", "plan"]

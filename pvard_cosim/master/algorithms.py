@@ -9,7 +9,7 @@ import numpy as np
 from .coupled import Coupled, Diverged
 from .energy import Energies
 
-# Rows the loop records between two returns to Python (a run returns more often at its checks).
+# Rows a run's buffers start with at most (they double when full).
 CHUNK = 4096
 # The energy balance is judged over stretches of at least this many steps (a few steps of a
 # start-up are too short to tell a coupling error from the transient).
@@ -20,8 +20,8 @@ class Master:
     """Advance the coupled component FMUs of a plan from t = 0 to ``stop_time``.
 
     A master sets ``kind`` (the compiled scheme) and its defaults: ``default_step`` [s] and
-    ``default_tolerance``. Every accepted macro step is recorded with the energy each bond
-    carried and its residual: what the two FMUs of a connection saw pass through it must agree
+    ``default_tolerance``. A row is recorded at every multiple of ``output_interval`` (a whole
+    number of steps; the default: every step) with the energy each bond carried and its residual: what the two FMUs of a connection saw pass through it must agree
     (ECCO's power residual). Counters kept: ``steps`` (accepted macro steps), ``rejected``
     (macro steps rolled back and retried smaller), ``passes`` (FMU passes over a step),
     ``jacobians`` (interface-Jacobian measurements), ``do_steps`` (fmi2DoStep calls per FMU),
@@ -35,19 +35,23 @@ class Master:
     default_tolerance = None
     extrapolation = "hold"  # for the explicit schemes: "hold", or "derivative" (output derivatives)
 
-    def __init__(self, plan, step=None, tolerance=None, extrapolation=None):
+    def __init__(self, plan, step=None, tolerance=None, extrapolation=None, output_interval=None):
         step = self.default_step if step is None else step
         if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
             raise ValueError(f"step = {step} must be > 0 s")
+        output_interval = step if output_interval is None else output_interval
+        steps_per_output = round(output_interval / step) if math.isfinite(output_interval) else 0
+        if steps_per_output < 1 or abs(steps_per_output * step - output_interval) > 1e-9 * output_interval:
+            raise ValueError(f"output_interval = {output_interval} s must be a whole multiple of the step, {step} s")
         if extrapolation not in (None, "hold", "derivative"):
             raise ValueError(f"extrapolation = {extrapolation!r} must be 'hold' or 'derivative'")
         tolerance = self.default_tolerance if tolerance is None else tolerance
         if tolerance is not None and not (math.isfinite(tolerance) and 0 < tolerance < 1):
             raise ValueError(f"tolerance = {tolerance} must be in (0, 1)")
-        self.step, self.tolerance = step, tolerance
+        self.step, self.tolerance, self.output_interval = step, tolerance, output_interval
         self.extrapolation = extrapolation or self.extrapolation
         self.coupled = Coupled(plan)
-        self.coupled.configure(self.kind, step, tolerance or 0.0, self.extrapolation == "derivative",
+        self.coupled.configure(self.kind, step, steps_per_output, tolerance or 0.0, self.extrapolation == "derivative",
                                self.gauss_seidel_order())
         self.energies = Energies(self.coupled)
         self.wall_time = 0.0
@@ -61,28 +65,29 @@ class Master:
             raise ValueError(f"stop_time = {stop_time} must be a finite time > 0 s")
         started = clock.perf_counter()
         c = self.coupled
-        times, rows = c.start()
-        times, rows = [times], [rows]
+        capacity = min(int(stop_time / self.output_interval) + 2, CHUNK)
+        times, rows = np.empty(capacity), np.empty((capacity, c.width))
+        c.start(times, rows)
+        filled, judged = 1, 0  # rows recorded; the first of the stretch not yet judged by its energy
         check = every if until else stop_time
-        judged = recorded = 0  # rows: up to the start of the stretch not yet judged, in all
         while True:
-            chunk_times, chunk_rows = c.run(min(check, stop_time), stop_time, CHUNK)
-            times.append(chunk_times)
-            rows.append(chunk_rows)
-            recorded += len(chunk_rows)
-            if recorded - judged >= ENERGY_WINDOW:
-                all_times, all_rows = np.concatenate(times), np.concatenate(rows)
-                self.energies.check(all_times[judged:], all_rows[judged:])
-                judged = recorded
+            filled = c.run(min(check, stop_time), stop_time, times, rows, filled)
+            if filled < 0:  # the buffers are full: twice the room, and on
+                filled = -1 - filled
+                times, rows = np.resize(times, 2 * len(times)), np.resize(rows, (2 * len(rows), c.width))
+                continue
+            if filled - judged > ENERGY_WINDOW:
+                self.energies.check(times[judged:filled], rows[judged:filled])
+                judged = filled - 1
             t = c.time
-            if t >= stop_time * (1 - 1e-12):
+            if t >= stop_time * (1 - 1e-12) or (until and t >= check and until(times[:filled], rows[:filled])):
                 break
             if until and t >= check:
-                if until(np.concatenate(times), np.concatenate(rows)):
-                    break
                 check += every
+        if filled - judged > 2 and filled > ENERGY_WINDOW:  # the last stretch, at full length
+            self.energies.check(times[filled - 1 - ENERGY_WINDOW:filled], rows[filled - 1 - ENERGY_WINDOW:filled])
         self.wall_time = clock.perf_counter() - started
-        return np.concatenate(times), np.concatenate(rows)
+        return times[:filled].copy(), rows[:filled].copy()
 
     def counters(self):
         return {**self.coupled.counters(), "wall_time": self.wall_time}

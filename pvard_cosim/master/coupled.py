@@ -67,33 +67,31 @@ class Coupled:
         if getattr(self, "handle", None):
             stepper.LIBRARY.stepper_free(self.handle)
 
-    def configure(self, kind, step, tolerance, extrapolate, order):
+    def configure(self, kind, step, steps_per_output, tolerance, extrapolate, order):
         positions = _array(ctypes.c_size_t, (self.children.index(c) for c in order))
-        self._check(stepper.LIBRARY.stepper_configure(self.handle, stepper.KINDS[kind], step, tolerance,
-                                                      int(extrapolate), positions))
+        self._check(stepper.LIBRARY.stepper_configure(self.handle, stepper.KINDS[kind], step, steps_per_output,
+                                                      tolerance, int(extrapolate), positions))
 
-    def start(self):
-        """Every FMU initialised with its parameters, the inputs consistent: the first record."""
+    def start(self, times, rows):
+        """Every FMU initialised with its parameters, the inputs consistent: the first record,
+        into row 0 of the buffers."""
         for c in self.children:
             self.slaves[c].start(self.plan.parameters[c])
         self._check(stepper.LIBRARY.stepper_start(self.handle))
-        times, records = np.zeros(1), np.zeros((1, self.width))
-        stepper.LIBRARY.stepper_record_start(self.handle, _pointer(times), _pointer(records))
-        return times, records
+        stepper.LIBRARY.stepper_record_start(self.handle, _pointer(times), _pointer(rows))
 
-    def run(self, until, stop_time, capacity):
-        """Steps until t >= ``until`` (never past ``stop_time``): the recorded rows."""
-        chunks, done = [], False
-        while not done:
-            times, records = np.empty(capacity), np.empty((capacity, self.width))
-            count = ctypes.c_size_t(0)
-            status = stepper.LIBRARY.stepper_run(self.handle, until, stop_time, capacity, _pointer(times),
-                                                 _pointer(records), ctypes.byref(count))
-            chunks.append((times[: count.value], records[: count.value]))
-            if status != stepper.FULL:
-                self._check(status)
-                done = True
-        return np.concatenate([t for t, _ in chunks]), np.concatenate([r for _, r in chunks])
+    def run(self, until, stop_time, times, rows, filled):
+        """Steps until t >= ``until`` (never past ``stop_time``), recording into ``times`` and
+        ``rows`` from row ``filled`` on; returns the rows filled, or -1 - that count when the
+        buffers ran full before ``until``."""
+        count = ctypes.c_size_t(0)
+        capacity = len(times) - filled
+        status = stepper.LIBRARY.stepper_run(self.handle, until, stop_time, capacity, _pointer(times[filled:]),
+                                             _pointer(rows[filled:]), ctypes.byref(count))
+        if status == stepper.FULL:
+            return -1 - (filled + count.value)
+        self._check(status)
+        return filled + count.value
 
     @property
     def time(self):

@@ -5,6 +5,7 @@ parameter values of every component (the system's bindings evaluated), and where
 outputs come from (its output equations)."""
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -47,27 +48,38 @@ def system_model(system):
     return getattr(systems, system)(), fmus.PARTITIONS[system]
 
 
-def plan(system, parameters=None, folder=FMUS):
-    """Everything a master needs to co-simulate ``system`` with ``parameters`` (top-level names)."""
+@lru_cache(maxsize=None)
+def _structure(system, folder):
+    """The causalised system model and its component FMUs' variables (built once per process)."""
     root, partition = system_model(system)
     model = causalize(flatten(root))
-    flat = model.flat
-    top = {q.name: s for s, q in flat.quantities.items() if q.owner is root and flat.kinds[s] == "parameter"}
-    unknown = sorted(set(parameters or {}) - set(top))
-    if unknown:
-        raise ValueError(f"{system} has no parameter {', '.join(unknown)}; it has {', '.join(top)}")
     components = {child: Path(folder) / f"{fmu}.fmu" for child, fmu in partition.items()}
     variables = {child: {v.name: v for v in read_model_description(str(p)).modelVariables}
                  for child, p in components.items()}
-    values = default_values(model, {top[n]: v for n, v in (parameters or {}).items()})
+    return root, model, components, variables
+
+
+def plan(system, parameters=None, folder=FMUS):
+    """Everything a master needs to co-simulate ``system`` with ``parameters``: top-level names,
+    or the path of any settable parameter inside (``top.s_start``), as in the system FMU."""
+    root, model, components, variables = _structure(system, str(folder))
+    flat = model.flat
+    settable = {q.path: s for s, q in flat.quantities.items() if flat.kinds[s] == "parameter"}
+    top = {q.name: s for s, q in flat.quantities.items() if q.owner is root and flat.kinds[s] == "parameter"}
+    named = {**settable, **top}
+    unknown = sorted(set(parameters or {}) - set(named))
+    if unknown:
+        raise ValueError(f"{system} has no parameter {', '.join(unknown)}; it has {', '.join(top)} "
+                         "(and the paths of its components' parameters, e.g. top.s_start)")
+    values = default_values(model, {named[n]: v for n, v in (parameters or {}).items()})
     component_parameters = {child: {} for child in components}
     for symbol, value in values.items():
         child, _, local = flat.quantities[symbol].path.partition(".")
         variable = variables.get(child, {}).get(local)
         if variable is not None and variable.causality == "parameter":
             component_parameters[child][local] = float(value)
-    return Plan(system, components, _links(root, variables), component_parameters, _outputs(root, flat, variables),
-                variables)
+    return Plan(system, dict(components), _links(root, variables), component_parameters,
+                _outputs(root, flat, variables), variables)
 
 
 def _links(root, variables):
@@ -113,3 +125,21 @@ def _outputs(root, flat, variables):
             sources[s] = (child, local)
         outputs[flat.quantities[symbol].name] = (expression, sources)
     return outputs
+
+
+def system_plan(system, parameters=None, folder=FMUS):
+    """The system FMU alone as a plan (no links): the same loop runs it, the physical floor of
+    co-simulating its components. ``parameters`` are the system FMU's names."""
+    path = Path(folder) / f"{system}.fmu"
+    root, model, _, _ = _structure(system, str(folder))
+    variables = {v.name: v for v in read_model_description(str(path)).modelVariables}
+    unknown = sorted(n for n in parameters or {} if getattr(variables.get(n), "causality", None) != "parameter")
+    if unknown:
+        raise ValueError(f"{system} has no parameter {', '.join(unknown)}")
+    names = [q.name for s, q in model.flat.quantities.items() if q.owner is root and model.flat.kinds[s] == "output"]
+    outputs = {}
+    for name in names:
+        symbol = sp.Symbol(name)
+        outputs[name] = (symbol, {symbol: ("system", name)})
+    return Plan(system, {"system": path}, [], {"system": {n: float(v) for n, v in (parameters or {}).items()}}, outputs,
+                {"system": variables})

@@ -1,17 +1,24 @@
 """What a coupling did with energy, from the loop's records. Per bond (the velocity link and the
-force link of one connection) the loop records, cumulatively, the residual: the energy the two
-FMUs of the connection received together over each step, zero for a perfect exchange (ECCO's
-power residual). A source's bond carries the energy the source puts into the system.
+force link of one connection) the loop records, cumulatively: the residual, what the two FMUs of
+the connection received together at the step ends, zero for a perfect exchange (ECCO's power
+residual, in absolute value); the energy carried; and its absolute value. A source's bond
+carries the energy the source puts into the system.
 
-A run whose coupling created more than ``REFUSED_SHARE`` of the energy exchanged with the
-sources over a stretch of time is not physics: it is refused (:class:`Diverged`)."""
+A stretch of a run whose coupling residual exceeds ``REFUSED_SHARE`` of the energy the couplings
+carried is not physics: the exchange made up more than half of what it passed on. It is refused
+(:class:`Diverged`). Measured on the validation cases, over one-second stretches: an explicit
+master that blows up reaches 0.6-1.0 within seconds (Gauss-Seidel at 1 ms through the flat stack,
+Jacobi at 0.4 ms on the compliant case); one that is merely inaccurate stays below 0.15
+(Gauss-Seidel at 1 ms, 5 % off); the interface-Jacobian master below 1e-5. Sweeps flag the
+inaccurate rows (:mod:`pvard_cosim.sweep.metrics`)."""
 
 import numpy as np
 
 from . import stepper
 from .coupled import Diverged
 
-REFUSED_SHARE = 0.1
+REFUSED_SHARE = 0.5
+NOISE = 1e-9  # J: residuals below this are rounding, whatever was exchanged
 RESIDUAL, CARRIED, EXCHANGED = range(len(stepper.ENERGIES))
 
 
@@ -24,27 +31,27 @@ class Energies:
         self.sources = [b for b in coupled.bonds if b in coupled.source_bonds]
         self.couplings = [b for b in coupled.bonds if b not in coupled.source_bonds]
 
-    def coupling(self, rows):
-        """Cumulative energy the coupling created, all coupling bonds together [J]."""
-        return sum((rows[:, self.column[b] + RESIDUAL] for b in self.couplings), np.zeros(len(rows)))
+    def _sum(self, rows, bonds, which):
+        return sum((rows[:, self.column[b] + which] for b in bonds), np.zeros(len(rows)))
 
-    def source(self, rows):
-        """Cumulative energy the sources put into the system [J]."""
-        return sum((rows[:, self.column[b] + CARRIED] for b in self.sources), np.zeros(len(rows)))
+    def columns(self, rows):
+        """The frame's energy columns, cumulative from t = 0 [J]: ``energy_residual`` and
+        ``energy_exchanged`` of the couplings, ``energy_source`` put in by the sources."""
+        return {"energy_residual": self._sum(rows, self.couplings, RESIDUAL),
+                "energy_exchanged": self._sum(rows, self.couplings, EXCHANGED),
+                "energy_source": self._sum(rows, self.sources, CARRIED)}
 
     def check(self, times, rows):
         """Refuses a stretch of a run (its rows, the first one where it starts) whose coupling
-        created more than REFUSED_SHARE of the energy exchanged with the sources."""
-        if len(rows) < 2 or not self.sources:
+        residual exceeds REFUSED_SHARE of the energy the couplings carried."""
+        if len(rows) < 2 or not self.couplings:
             return
-        exchanged = sum(rows[-1, self.column[b] + EXCHANGED] - rows[0, self.column[b] + EXCHANGED] for b in self.sources)
-        created = {b: rows[-1, self.column[b] + RESIDUAL] - rows[0, self.column[b] + RESIDUAL] for b in self.couplings}
-        if not created:
-            return
-        worst = max(created, key=lambda b: abs(created[b]))
-        total = sum(abs(e) for e in created.values())
-        if total > REFUSED_SHARE * exchanged:
-            share = f"{total / exchanged:.0%} of" if exchanged > 0 else "while the sources exchanged none of"
-            raise Diverged(f"co-simulation diverged between t = {times[0]:.6g} and {times[-1]:.6g} s: the coupling created "
-                           f"{total:.3g} J ({created[worst]:+.3g} J on the interface {worst}), {share} the "
-                           f"{exchanged:.3g} J exchanged with the sources (more than {REFUSED_SHARE:.0%} is not physics)")
+        window = lambda bond, which: rows[-1, self.column[bond] + which] - rows[0, self.column[bond] + which]
+        residual = {b: window(b, RESIDUAL) for b in self.couplings}
+        total, carried = sum(residual.values()), sum(window(b, EXCHANGED) for b in self.couplings)
+        if total > REFUSED_SHARE * carried + NOISE:
+            worst = max(residual, key=residual.get)
+            raise Diverged(f"co-simulation diverged between t = {times[0]:.6g} and {times[-1]:.6g} s: the coupling's "
+                           f"energy residual is {total:.3g} J ({residual[worst]:.3g} J on the interface {worst}), "
+                           f"{total / carried:.0%} of the {carried:.3g} J the couplings carried (more than "
+                           f"{REFUSED_SHARE:.0%} is made up, not physics)")

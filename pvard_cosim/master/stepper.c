@@ -30,6 +30,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "fmi2FunctionTypes.h"
 
@@ -52,11 +53,13 @@ enum { DONE = 0, FULL = 1, FMI_ERROR = -1, DIVERGED = -2, NO_CONVERGENCE = -3, B
 #define CONTRACTION 0.2
 /* Accepted steps in a row before a halved step doubles again. */
 #define GROW_AFTER 4
+/* Halvings of the largest step before a step that does not converge is given up. */
+#define LEVELS 24
 /* Absolute floor of the coupling tolerance, in SI units (m/s or N). */
 #define ATOL 1e-12
-/* Recorded per bond, cumulative [J]: the residual (what both sides received together: zero for
- * a perfect exchange), the energy carried (into the side giving the velocity, or from a source
- * into the system) and its absolute value. */
+/* Recorded per bond, cumulative [J]: the |residual| (what both sides received together at the
+ * step ends: zero for a perfect exchange), the energy carried (into the side giving the velocity,
+ * or from a source into the system) and its absolute value. */
 #define ENERGIES 3
 
 typedef struct {
@@ -125,20 +128,27 @@ typedef struct {
     size_t *order;           /* n_units: the Gauss-Seidel order */
 
     int kind, extrapolate;
-    double h_max, h, h_prev, h_prev2, rtol, min_step;
+    /* Time runs on a grid of 2^-LEVELS of the largest step: t = tick * quantum exactly, the
+     * step is `stride` ticks (a power of two), halved and doubled on that grid, so a run
+     * passes through every multiple of the largest step and of the output interval. */
+    double h_max, quantum, h_prev, h_prev2, rtol;
+    unsigned long long tick, stride, output_stride;
     unsigned long good_steps;
 
     double t;
-    double *y, *y_new, *dy, *dy_new, *u, *u_prev, *u_prev2, *u_end, *slope, *scale;
+    double *y, *y_new, *dy, *u, *u_prev, *u_prev2, *u_end, *slope, *scale;
     size_t nc, *coupled;     /* inputs fed by non-source units: the unknowns of IJCSA */
     double *U, *U_pred, *R, *dU, *S, *A, *y_base;
     size_t *pivot;
     double S_h;              /* the step S was measured at; 0: not measured (S = 0) */
     int have_prev;           /* accepted points behind t: 0, 1 or 2 (u_prev, u_prev2) */
 
-    double *energy;          /* 3 per bond, cumulative: residual, energy carried, |energy| carried */
+    double *energy;          /* 3 per bond, cumulative: |residual|, energy carried, |energy| carried */
+    double *power;           /* n_bonds: the power carried at t */
 
     unsigned long steps, rejected, passes, jacobians;
+    int profiling;           /* time the FMU calls (benchmarks: the loop's own cost is the rest) */
+    double fmu_seconds;
     int failure, failed_unit;
     long failed_index;
     double failed_time, failed_value;
@@ -167,7 +177,6 @@ API Stepper *stepper_new(size_t n_units, size_t ny, size_t nr, size_t nu, size_t
     m->y_new = zeros(ny + nr, sizeof(double));
     m->y_base = zeros(ny + nr, sizeof(double));
     m->dy = zeros(ny, sizeof(double));
-    m->dy_new = zeros(ny, sizeof(double));
     m->u = zeros(nu, sizeof(double));
     m->u_prev = zeros(nu, sizeof(double));
     m->u_prev2 = zeros(nu, sizeof(double));
@@ -183,6 +192,7 @@ API Stepper *stepper_new(size_t n_units, size_t ny, size_t nr, size_t nu, size_t
     m->A = zeros(nu * nu, sizeof(double));
     m->pivot = zeros(nu, sizeof *m->pivot);
     m->energy = zeros(ENERGIES * n_bonds, sizeof(double));
+    m->power = zeros(n_bonds, sizeof(double));
     m->failed_unit = -1;
     m->failed_index = -1;
     return m;
@@ -201,10 +211,10 @@ API void stepper_free(Stepper *m) {
     }
     free(m->units); free(m->source); free(m->sign); free(m->quantity); free(m->unit_of_output); free(m->unit_of_input);
     free(m->bonds);
-    free(m->order); free(m->y); free(m->y_new); free(m->y_base); free(m->dy); free(m->dy_new); free(m->u);
+    free(m->order); free(m->y); free(m->y_new); free(m->y_base); free(m->dy); free(m->u);
     free(m->u_prev); free(m->u_prev2); free(m->u_end); free(m->slope); free(m->scale); free(m->coupled);
     free(m->U); free(m->U_pred); free(m->R); free(m->dU); free(m->S); free(m->A);
-    free(m->pivot); free(m->energy);
+    free(m->pivot); free(m->power); free(m->energy);
     free(m);
 }
 
@@ -267,23 +277,29 @@ API void stepper_set_bond(Stepper *m, size_t k, size_t velocity_input, size_t fo
     m->bonds[k].force = force_input;
 }
 
-/* kind, the (largest) step, the relative tolerance of the coupled values (IJCSA),
+/* kind, the (largest) step, the output interval (a multiple of the step: a row is recorded
+ * at each multiple of it), the relative tolerance of the coupled values (IJCSA),
  * extrapolation from the output derivatives (Jacobi, Gauss-Seidel), the Gauss-Seidel order. */
-API int stepper_configure(Stepper *m, int kind, double step, double rtol, int extrapolate,
-                          const size_t *order) {
+API int stepper_configure(Stepper *m, int kind, double step, unsigned long steps_per_output,
+                          double rtol, int extrapolate, const size_t *order) {
     size_t k;
     if (m->units_set != m->n_units) return bad_call(m, "set every unit before configuring");
     if (kind < JACOBI || kind > IJCSA) return bad_call(m, "unknown master kind");
     if (!(step > 0.0) || !isfinite(step)) return bad_call(m, "the step must be positive");
+    if (steps_per_output < 1) return bad_call(m, "the output interval must be at least one step");
     m->kind = kind;
-    m->h_max = m->h = step;
-    m->min_step = step * ldexp(1.0, -24);
+    m->h_max = step;
+    m->quantum = ldexp(step, -LEVELS);
+    m->stride = 1ULL << LEVELS;
+    m->output_stride = steps_per_output * m->stride;
     m->rtol = rtol;
     m->extrapolate = extrapolate;
     for (k = 0; k < m->n_units; k++) m->order[k] = order ? order[k] : k;
     m->nc = 0;
-    for (k = 0; k < m->nu; k++) {
-        if (!m->units[m->unit_of_output[m->source[k]]].source) m->coupled[m->nc++] = k;
+    for (k = 0; k < m->nu; k++) {  /* a source's own inputs change nothing: not unknowns */
+        if (!m->units[m->unit_of_output[m->source[k]]].source && !m->units[m->unit_of_input[k]].source) {
+            m->coupled[m->nc++] = k;
+        }
     }
     for (k = 0; k < m->n_bonds; k++) {
         Bond *b = &m->bonds[k];
@@ -346,23 +362,43 @@ static int read_unit(Stepper *m, size_t k, double t) {
     return 0;
 }
 
+static double clock_now(const Stepper *m) {
+    struct timespec now;
+    if (!m->profiling || !timespec_get(&now, TIME_UTC)) return 0.0;
+    return (double)now.tv_sec + 1e-9 * (double)now.tv_nsec;
+}
+
+static void clock_add(Stepper *m, double since) {
+    if (m->profiling) m->fmu_seconds += clock_now(m) - since;
+}
+
 static int step_unit(Stepper *m, size_t k, double h) {
     Unit *x = &m->units[k];
+    const double since = clock_now(m);
     int status = set_inputs(m, k, h);
-    if (status) return status;
-    x->do_steps++;
-    if (x->f.do_step(x->c, m->t, h, fmi2False) > fmi2Warning) return fail_fmi(m, k, "fmi2DoStep", m->t);
-    return read_unit(m, k, m->t + h);
+    if (!status) {
+        x->do_steps++;
+        status = x->f.do_step(x->c, m->t, h, fmi2False) > fmi2Warning ? fail_fmi(m, k, "fmi2DoStep", m->t)
+                                                                       : read_unit(m, k, m->t + h);
+    }
+    clock_add(m, since);
+    return status;
 }
 
 static int save(Stepper *m, size_t k) {
     Unit *x = &m->units[k];
-    return x->f.get_state(x->c, &x->state) > fmi2Warning ? fail_fmi(m, k, "fmi2GetFMUstate", m->t) : 0;
+    const double since = clock_now(m);
+    const int status = x->f.get_state(x->c, &x->state) > fmi2Warning ? fail_fmi(m, k, "fmi2GetFMUstate", m->t) : 0;
+    clock_add(m, since);
+    return status;
 }
 
 static int restore(Stepper *m, size_t k) {
     Unit *x = &m->units[k];
-    return x->f.set_state(x->c, x->state) > fmi2Warning ? fail_fmi(m, k, "fmi2SetFMUstate", m->t) : 0;
+    const double since = clock_now(m);
+    const int status = x->f.set_state(x->c, x->state) > fmi2Warning ? fail_fmi(m, k, "fmi2SetFMUstate", m->t) : 0;
+    clock_add(m, since);
+    return status;
 }
 
 /* --- start and accepted steps ----------------------------------------------------------- */
@@ -372,13 +408,13 @@ static void inputs_from(Stepper *m, const double *y, double *u) {
     for (k = 0; k < m->nu; k++) u[k] = m->sign[k] * y[m->source[k]];
 }
 
-/* Every unit's output derivatives at t into d. */
-static int read_derivatives(Stepper *m, double *d, double t) {
+/* Every unit's output derivatives at t into dy (for extrapolation). */
+static int read_derivatives(Stepper *m) {
     size_t k;
     for (k = 0; k < m->n_units; k++) {
         Unit *x = &m->units[k];
-        if (x->ny && x->f.get_output_derivatives(x->c, x->read_vr, x->ny, x->orders, d + x->y0) > fmi2Warning) {
-            return fail_fmi(m, k, "fmi2GetRealOutputDerivatives", t);
+        if (x->ny && x->f.get_output_derivatives(x->c, x->read_vr, x->ny, x->orders, m->dy + x->y0) > fmi2Warning) {
+            return fail_fmi(m, k, "fmi2GetRealOutputDerivatives", m->t);
         }
     }
     return 0;
@@ -398,6 +434,7 @@ static void update_scales(Stepper *m) {
 API int stepper_start(Stepper *m) {
     size_t k, pass;
     m->t = 0.0;
+    m->tick = 0;
     for (k = 0; k < m->n_units; k++) {
         int status = read_unit(m, k, 0.0);
         if (status) return status;
@@ -419,54 +456,36 @@ API int stepper_start(Stepper *m) {
     inputs_from(m, m->y, m->u);
     memset(m->scale, 0, m->nu * sizeof(double));
     update_scales(m);
-    return read_derivatives(m, m->dy, 0.0);
-}
-
-/* Cubic Hermite between (p0, slope m0) and (p1, m1) over a step h, at the fraction s. */
-static double hermite(double p0, double m0, double p1, double m1, double h, double s) {
-    const double s2 = s * s, s3 = s2 * s;
-    return (2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * h * m0 + (3 * s2 - 2 * s3) * p1 + (s3 - s2) * h * m1;
-}
-
-/* The energy each bond carried over the accepted step [t, t + h] and its residual: what the
- * side giving the velocity received (the force input it was given, times its velocity) plus
- * what the side giving the force received (its force, times the velocity input it was given)
- * must be zero. Outputs between the communication points follow the cubic Hermite of their
- * values and derivatives, inputs what the FMUs were given; 3-point Gauss-Legendre is exact.
- * At converged points the residual is what the exchange misses inside the step (ECCO's power
- * residual, Sadjina et al. 2017, generalised from the end points to the whole step). */
-static int account_energy(Stepper *m, double h) {
-    static const double WEIGHT[3] = {5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0};
-    const double node[3] = {0.5 - sqrt(0.15), 0.5, 0.5 + sqrt(0.15)};
-    size_t k, q;
-    int status = read_derivatives(m, m->dy_new, m->t + h);
-    if (status) return status;
     for (k = 0; k < m->n_bonds; k++) {
         const Bond *b = &m->bonds[k];
-        const size_t vo = m->source[b->velocity], fo = m->source[b->force];
-        double residual = 0.0, carried = 0.0, gross = 0.0;
-        for (q = 0; q < 3; q++) {
-            const double s = node[q];
-            const double v = hermite(m->y[vo], m->dy[vo], m->y_new[vo], m->dy_new[vo], h, s);
-            const double f = hermite(m->y[fo], m->dy[fo], m->y_new[fo], m->dy_new[fo], h, s);
-            const double into_first = (m->u[b->force] + m->slope[b->force] * s * h) * v;
-            const double into_second = f * (m->u[b->velocity] + m->slope[b->velocity] * s * h);
-            const double into = b->source_side == 1 ? into_second : into_first;
-            residual += WEIGHT[q] * (into_first + into_second);
-            carried += WEIGHT[q] * into;
-            gross += WEIGHT[q] * fabs(into);
-        }
-        if (b->source_side == 0) m->energy[ENERGIES * k] += h * residual;
-        m->energy[ENERGIES * k + 1] += h * carried;
-        m->energy[ENERGIES * k + 2] += h * gross;
+        m->power[k] = b->source_side == 1 ? m->y[m->source[b->force]] * m->u[b->velocity]
+                                          : m->u[b->force] * m->y[m->source[b->velocity]];
     }
-    memcpy(m->dy, m->dy_new, m->ny * sizeof(double));
     return 0;
 }
 
+/* The energy each bond carried over the accepted step [t, t + h] (trapezoidal, into the side
+ * giving the velocity, or from a source into the system) and its residual: ECCO's power
+ * residual (Sadjina et al. 2017) at the end of the step, what the side giving the velocity
+ * received (the force input it used, times its velocity) plus what the side giving the force
+ * received (its force, times the velocity input it used), which a perfect exchange makes zero.
+ * (At t both sides used the same values.) */
+static void account_energy(Stepper *m, double h) {
+    size_t k;
+    for (k = 0; k < m->n_bonds; k++) {
+        const Bond *b = &m->bonds[k];
+        const double v = m->y_new[m->source[b->velocity]], f = m->y_new[m->source[b->force]];
+        const double into_first = m->u_end[b->force] * v, into_second = f * m->u_end[b->velocity];
+        const double into = b->source_side == 1 ? into_second : into_first;
+        if (b->source_side == 0) m->energy[ENERGIES * k] += 0.5 * h * fabs(into_first + into_second);
+        m->energy[ENERGIES * k + 1] += 0.5 * h * (m->power[k] + into);
+        m->energy[ENERGIES * k + 2] += 0.5 * h * (fabs(m->power[k]) + fabs(into));
+        m->power[k] = into;
+    }
+}
+
 static int accept(Stepper *m, double h) {
-    const int status = account_energy(m, h);
-    if (status) return status;
+    account_energy(m, h);
     memcpy(m->u_prev2, m->u_prev, m->nu * sizeof(double));
     memcpy(m->u_prev, m->u, m->nu * sizeof(double));
     memcpy(m->y, m->y_new, (m->ny + m->nr) * sizeof(double));
@@ -475,7 +494,8 @@ static int accept(Stepper *m, double h) {
     m->have_prev = m->have_prev < 2 ? m->have_prev + 1 : 2;
     m->h_prev2 = m->h_prev;
     m->h_prev = h;
-    m->t += h;
+    m->tick += (unsigned long long)llround(h / m->quantum);
+    m->t = m->tick * m->quantum;
     m->steps++;
     return 0;
 }
@@ -483,17 +503,19 @@ static int accept(Stepper *m, double h) {
 /* --- Jacobi and Gauss-Seidel -------------------------------------------------------------- */
 
 /* End values of inputs not yet known: held, or extrapolated with the output derivatives. */
-static void extrapolated_ends(Stepper *m, double h) {
+static int extrapolated_ends(Stepper *m, double h) {
     size_t j;
+    int status = m->extrapolate ? read_derivatives(m) : 0;
     for (j = 0; j < m->nu; j++) {
         m->u_end[j] = m->u[j] + (m->extrapolate ? h * m->sign[j] * m->dy[m->source[j]] : 0.0);
     }
+    return status;
 }
 
 static int explicit_step(Stepper *m, double h) {
     size_t i, j;
-    int status = 0;
-    extrapolated_ends(m, h);
+    int status = extrapolated_ends(m, h);
+    if (status) return status;
     for (i = 0; i < m->n_units; i++) m->units[i].stepped = 0;
     for (i = 0; i < m->n_units; i++) {
         const size_t k = m->kind == GAUSS_SEIDEL ? m->order[i] : i;
@@ -674,37 +696,45 @@ static int ijcsa_attempt(Stepper *m, double h) {
     return 1;
 }
 
+/* The next step: `stride` ticks, or what is left before t_final (taken whole when a step would
+ * leave less than a thousandth of itself: no vanishing last step). */
+static double next_step(const Stepper *m, double t_final, int *last) {
+    const double h = m->stride * m->quantum;
+    *last = m->t + 1.001 * h >= t_final;
+    return *last ? t_final - m->t : h;
+}
+
 static int ijcsa_step(Stepper *m, double t_final) {
     size_t k;
-    int status;
+    int status, last;
     for (k = 0; k < m->n_units; k++) {
         if ((status = save(m, k)) != 0) return status;
     }
     for (;;) {
-        /* a step that would leave a sliver before t_final takes it in */
-        const double h = m->t + 1.001 * m->h >= t_final ? t_final - m->t : m->h;
+        const double h = next_step(m, t_final, &last);
         const int outcome = ijcsa_attempt(m, h);
         if (outcome < 0) return outcome;
         if (outcome == 1) {
             if ((status = accept(m, h)) != 0) return status;
-            m->good_steps++;
-            if (m->good_steps >= GROW_AFTER && m->h < m->h_max) {
-                m->h = fmin(2.0 * m->h, m->h_max);
+            if (last) m->t = t_final;
+            /* a halved step doubles back once it is on the grid of the doubled step */
+            if (++m->good_steps >= GROW_AFTER && m->stride < (1ULL << LEVELS) && m->tick % (2 * m->stride) == 0) {
+                m->stride *= 2;
                 m->good_steps = 0;
             }
             return 0;
         }
         if ((status = roll_back(m)) != 0) return status;
         m->good_steps = 0;
-        m->h = 0.5 * fmin(m->h, h);
-        if (m->h < m->min_step) {
-            char last[sizeof m->message];
-            memcpy(last, m->message, sizeof last);
+        if (m->stride == 1) {
+            char reason[sizeof m->message];
+            memcpy(reason, m->message, sizeof reason);
             m->failed_time = m->t;
             snprintf(m->message, sizeof m->message, "no step of %.3g s or more converges at t = %.9g s: %.400s",
-                     2.0 * m->h, m->t, last);
+                     m->quantum, m->t, reason);
             return NO_CONVERGENCE;
         }
+        m->stride /= 2;
     }
 }
 
@@ -729,16 +759,16 @@ API int stepper_run(Stepper *m, double t_until, double t_final, size_t capacity,
     *count = 0;
     if (m->failure) return m->failure;
     while (m->t < t_until && m->t < t_final) {
-        int status;
+        int status, last;
         if (*count == capacity) return FULL;
         if (m->kind == IJCSA) {
             status = ijcsa_step(m, t_final);
         } else {
-            const double h = m->t + 1.001 * m->h >= t_final ? t_final - m->t : m->h;
-            status = explicit_step(m, h);
+            status = explicit_step(m, next_step(m, t_final, &last));
+            if (!status && last) m->t = t_final;
         }
         if (status) return m->failure = status;
-        record(m, (*count)++, times, records);
+        if (m->tick % m->output_stride == 0 || m->t >= t_final) record(m, (*count)++, times, records);
     }
     return DONE;
 }
@@ -763,4 +793,10 @@ API void stepper_counters(const Stepper *m, unsigned long *out) {
 }
 
 API double stepper_time(const Stepper *m) { return m->t; }
-API double stepper_step(const Stepper *m) { return m->h; }
+
+/* Profiling on (1) or off (0); returns the seconds spent in the FMUs' calls so far. */
+API double stepper_profile(Stepper *m, int on) {
+    m->profiling = on;
+    return m->fmu_seconds;
+}
+API double stepper_step(const Stepper *m) { return m->stride * m->quantum; }

@@ -1,6 +1,7 @@
 """The compiled stepping loop (``stepper.c``) through ctypes: its structures and functions."""
 
 import ctypes
+import os
 import sys
 from pathlib import Path
 
@@ -25,8 +26,10 @@ class Functions(ctypes.Structure):
 
 
 def _load():
+    """The library built with the package; PVARD_STEPPER names another build of stepper.c (the
+    sanitizer tests run one compiled with AddressSanitizer)."""
     suffix = {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
-    path = Path(__file__).with_name("_stepper" + suffix)
+    path = Path(os.environ.get("PVARD_STEPPER") or Path(__file__).with_name("_stepper" + suffix))
     if not path.exists():
         raise ImportError(f"{path.name}, the compiled stepping loop, is missing: install the package with "
                           "`pip install .` (it needs a C compiler)")
@@ -40,7 +43,7 @@ def _load():
                                             size, uints, ctypes.c_int]),
         "stepper_set_link": (None, [pointer, size, size, double, ctypes.c_int]),
         "stepper_set_bond": (None, [pointer, size, size, size]),
-        "stepper_configure": (ctypes.c_int, [pointer, ctypes.c_int, double, double, ctypes.c_int, sizes]),
+        "stepper_configure": (ctypes.c_int, [pointer, ctypes.c_int, double, ctypes.c_ulong, double, ctypes.c_int, sizes]),
         "stepper_start": (ctypes.c_int, [pointer]),
         "stepper_record_start": (None, [pointer, doubles, doubles]),
         "stepper_run": (ctypes.c_int, [pointer, double, double, size, doubles, doubles, sizes]),
@@ -49,6 +52,7 @@ def _load():
                                    doubles]),
         "stepper_counters": (None, [pointer, ctypes.POINTER(ctypes.c_ulong)]),
         "stepper_time": (double, [pointer]),
+        "stepper_profile": (double, [pointer, ctypes.c_int]),
         "stepper_step": (double, [pointer]),
     }
     for name, (restype, argtypes) in signatures.items():

@@ -11,18 +11,21 @@ import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import pandas as pd
+from fmpy.fmi1 import FMICallException
 
-from ..modes import modes
+from ..master.algorithms import DEFAULT as MASTER
+from ..modes import modes, periodic_start
 from ..reference.systems import DEFAULTS, make
-from .metrics import METRICS, settled_time, steady_state
+from .metrics import METRICS, persistence, settled_time, steady_state
 from .store import Store, key
 
-MIN_TIME, MIN_CYCLES, MAX_TIME = 3.0, 12, 40.0  # s, revolutions, s
-# No point counts as settled before this many time constants of its slowest mode: the start
-# (from rest) has then decayed to 0.7 %, and a slow beat cannot pass for steady state.
-DECAYS = 5
-CHECK_CYCLES = 4  # revolutions between steady-state checks
-MASTER, STEP = "iterative", 2e-3  # what the configs, the study and the maps use (validation.md)
+ENGINES = ("cosimulation", "fmu", "reference")  # component FMUs co-simulated, the system FMU, the reference ODE
+STARTS = ("periodic", "rest")  # on the linearised periodic response, or at static equilibrium
+MAX_TIME = 40.0  # s: a point not settled by then is reported unsettled
+STATIC_TIME = 1.0  # s: an unexcited point stays at its static equilibrium; this long shows it
+# Samples per revolution, at least: the peak between two samples is missed by at most
+# 1 - cos(pi / SAMPLES) of the amplitude (0.05 %).
+SAMPLES = 100
 
 
 def points_of(system, grid, base=None):
@@ -44,33 +47,59 @@ def points_of(system, grid, base=None):
     return points
 
 
-def simulate_point(system, point, master, step, use_reference):
+def simulate_point(system, point, master=MASTER, step=None, engine="cosimulation", start="periodic"):
     """One point run until periodic steady state (or ``MAX_TIME``): its metrics and grid values.
-    A run that fails (the co-simulation diverged, an FMU refused a step) gives a row with the
-    message in ``error`` and NaN metrics, so the rest of the sweep goes on."""
+    Excited, it starts on the linearised periodic response (``start="periodic"``) and is sampled
+    at a whole number (>= ``SAMPLES``) of points per revolution, no coarser than ``step``. A run
+    that fails (the co-simulation diverged, an FMU refused a step) gives a row with the message in
+    ``error`` and NaN metrics; a run whose result fails a physical check keeps its metrics, says
+    why in ``error`` and is not ``converged``: the rest of the sweep goes on either way."""
     from .. import cosimulate, reference
+    from ..master import algorithms, simulate_system_fmu
 
     parameters = {**DEFAULTS[system], **point}
     rpm, amplitude = float(parameters["rpm"]), float(parameters["amplitude"])
-    period = 60.0 / rpm if rpm > 0 else MIN_TIME
-    slowest = modes(system, point).iloc[0]
-    earliest = min(MAX_TIME, max(MIN_TIME, MIN_CYCLES * period, DECAYS / (slowest["zeta"] * slowest["omega"])))
-    excited = rpm > 0 and amplitude != 0
-    stop = MAX_TIME if excited else MIN_TIME  # unexcited, it stays at its static equilibrium
-    check = dict(until=lambda frame: frame["time"].iloc[-1] >= earliest and not math.isnan(settled_time(frame, period)),
-                 every=CHECK_CYCLES * period) if excited else {}
+    step = step or algorithms.master_class(master).default_step
+    if rpm > 0 and amplitude != 0:
+        period = 60.0 / rpm
+        interval = sampling_step(period, step)
+        persist = persistence(modes(system, point), period)
+        options = dict(stop_time=MAX_TIME, every=period,
+                       until=lambda frame: not math.isnan(settled_time(frame, period, persist, latest=True)))
+        begin = periodic_start(system, point) if start == "periodic" else {}
+    else:
+        interval, persist, options, begin = step, 1.0, dict(stop_time=STATIC_TIME), {}
+    given = {**point, **begin}
     try:
-        if use_reference:
-            frame = reference.solve(system, stop_time=stop, parameters=point, **check)
+        if engine == "reference":
+            frame = reference.solve(system, parameters=given, output_interval=interval, **options)
+        elif engine == "fmu":
+            frame = simulate_system_fmu(system, parameters=given, output_interval=interval, **options)
         else:
-            frame = cosimulate(system, master=master, step=step, stop_time=stop, parameters=point, **check)
-    except RuntimeError as failure:
+            frame = cosimulate(system, master=master, step=interval, parameters=given, **options)
+    except (RuntimeError, FMICallException) as failure:
         return {**point, **{m: math.nan for m in METRICS}, "converged": False, "flat": False, "lift_off": False,
-                "error": str(failure), "point_key": key(point)}
+                "simulated_time": math.nan, "macro_steps": math.nan, "fmu_steps": math.nan, "error": str(failure),
+                "point_key": key(point)}
     if "delta_stack" not in frame:
         frame["delta_stack"] = math.nan
-    return {**point, **steady_state(frame, rpm, amplitude, *strokes_of(system, parameters), since=earliest), "error": "",
-            "point_key": key(point)}
+    metrics = steady_state(frame, rpm, amplitude, *strokes_of(system, parameters), persist=persist)
+    problem = metrics.pop("problem")
+    metrics["converged"] = metrics["converged"] and not problem
+    return {**point, **metrics, **_cost(frame), "error": problem, "point_key": key(point)}
+
+
+def sampling_step(period, step):
+    """The step that puts a whole number of samples, at least SAMPLES, into each revolution and
+    is no coarser than ``step``: every revolution then starts on a sample."""
+    return period / max(SAMPLES, math.ceil(period / step - 1e-9))
+
+
+def _cost(frame):
+    """What a run cost: simulated seconds, macro steps and fmi2DoStep calls of all FMUs."""
+    counters = frame.attrs.get("master", {})
+    return {"simulated_time": float(frame["time"].iloc[-1]), "macro_steps": counters.get("steps", math.nan),
+            "fmu_steps": sum(counters["do_steps"].values()) if "do_steps" in counters else math.nan}
 
 
 def failed(table):
@@ -92,17 +121,28 @@ def strokes_of(system, parameters):
     return model.stack.stroke, model.stack.stroke
 
 
-def run(system, grid, *, base=None, master="gauss-seidel", step=1e-3, scheduler=None, store=None, reference=False,
-        progress=True):
+def run(system, grid, *, base=None, master=MASTER, step=None, engine="cosimulation", start="periodic",
+        scheduler=None, store=None, progress=True):
     """A DataFrame with one row per grid point: the grid columns and the metrics of
-    :func:`~pvard_cosim.sweep.metrics.steady_state`."""
-    return run_points(system, points_of(system, grid, base), master=master, step=step, scheduler=scheduler,
-                      store=store, reference=reference, progress=progress)
+    :func:`~pvard_cosim.sweep.metrics.steady_state`. ``engine``: "cosimulation" (the component
+    FMUs, by ``master`` at ``step``: defaults that meet the validation targets), "fmu" (the
+    system FMU) or "reference" (the reference ODE); ``start``: "periodic" or "rest"."""
+    return run_points(system, points_of(system, grid, base), master=master, step=step, engine=engine, start=start,
+                      scheduler=scheduler, store=store, progress=progress)
 
 
-def run_points(system, points, *, master="gauss-seidel", step=1e-3, scheduler=None, store=None, reference=False,
-               progress=True):
+def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation", start="periodic", scheduler=None,
+               store=None, progress=True):
     """As :func:`run`, for a list of points (each a dict of parameter values) instead of a grid."""
+    from ..master.algorithms import master_class
+
+    master_class(master)
+    if engine not in ENGINES:
+        raise ValueError(f"engine = {engine!r} is not one of {', '.join(ENGINES)}")
+    if start not in STARTS:
+        raise ValueError(f"start = {start!r} is not one of {', '.join(STARTS)}")
+    if step is not None and not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
+        raise ValueError(f"step = {step} must be > 0 s")
     for point in points:
         points_of(system, {n: [v] for n, v in point.items()})  # refused before any work
     names = sorted({n for p in points for n in p})
@@ -111,7 +151,7 @@ def run_points(system, points, *, master="gauss-seidel", step=1e-3, scheduler=No
     todo = [p for p in points if key(p) not in done]
     rows = []
     bar = _progress(len(points), len(points) - len(todo), progress)
-    for row in _execute(scheduler, system, todo, master, step, reference):
+    for row in _execute(scheduler, simulate_point, [(system, p, master, step, engine, start) for p in todo]):
         if results:
             results.add(row)
         rows.append(row)
@@ -125,22 +165,26 @@ def run_points(system, points, *, master="gauss-seidel", step=1e-3, scheduler=No
     return table.sort_values(names).reset_index(drop=True) if not table.empty else table
 
 
-def _execute(scheduler, system, points, master, step, reference):
-    if not points:
+def _execute(scheduler, function, calls):
+    """``function(*call)`` for every call, as they complete: on a local process pool (None), a
+    Dask LocalCluster ("local") or the Dask scheduler at an address."""
+    if not calls:
         return
     if scheduler is None:
         with ProcessPoolExecutor(max_workers=os.cpu_count()) as pool:
-            futures = [pool.submit(simulate_point, system, p, master, step, reference) for p in points]
+            futures = [pool.submit(function, *call) for call in calls]
             for future in as_completed(futures):
                 yield future.result()
         return
+    import logging
+
     from dask.distributed import Client, LocalCluster, as_completed as dask_completed
 
-    cluster = LocalCluster(n_workers=os.cpu_count(), threads_per_worker=1, processes=True) if scheduler == "local" else None
+    cluster = (LocalCluster(n_workers=os.cpu_count(), threads_per_worker=1, processes=True, silence_logs=logging.ERROR)
+               if scheduler == "local" else None)
     client = Client(cluster if cluster else scheduler)
     try:
-        futures = client.map(simulate_point, [system] * len(points), points, [master] * len(points),
-                             [step] * len(points), [reference] * len(points), pure=False)
+        futures = client.map(function, *zip(*calls), pure=False)
         for future in dask_completed(futures):
             yield future.result()
     finally:

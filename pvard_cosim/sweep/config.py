@@ -1,11 +1,12 @@
-"""Sweep configurations in TOML (see examples/): system, master, step, [base], [grid] with lists
-or {start, stop, num} ranges, and how to draw it (``curves``, optional ``panels``)."""
+"""Sweep configurations in TOML (see examples/): system, optional master and step (the defaults
+meet the validation targets), [base], [grid] with lists or {start, stop, num} ranges, and how to
+draw it (``curves``, optional ``panels``)."""
 
 import tomllib
 
 import numpy as np
 
-from . import MASTER, STEP
+from . import MASTER
 
 
 def load(path):
@@ -22,5 +23,5 @@ def load(path):
                 raise ValueError(f"{path}: grid.{name} range needs start, stop and num (missing {missing})") from None
         grid[name] = values
     return {"system": config["system"], "grid": grid, "base": config.get("base", {}),
-            "master": config.get("master", MASTER), "step": float(config.get("step", STEP)),
+            "master": config.get("master", MASTER), "step": config.get("step"),
             "curves": config.get("curves"), "panels": config.get("panels")}

@@ -1,15 +1,29 @@
-"""Steady-state metrics of one run: periodic steady state is detected cycle by cycle (the
-top-displacement amplitude and mean change by less than ``SETTLE`` of the amplitude between
-successive revolutions, for ``CYCLES_SETTLED`` revolutions), not assumed from the duration."""
+"""Steady-state metrics of one run. Periodic steady state is detected, not assumed: a transient
+left in the response changes by the factor q = exp(lambda T) per revolution (lambda an eigenvalue
+of the linearisation, T the revolution), so what it still has to change, its size now, is its
+change over the last revolution, max |x(t) - x(t - T)|, times |q| / |1 - q| (a geometric
+series). The response is settled once that is below ``SETTLE`` of the amplitude for
+``CYCLES_SETTLED`` revolutions running, with q of the mode that lingers most. The waveform
+difference sees a transient at any phase of a beat (an amplitude or a mean does not, at the
+beat's turning points).
+
+Every row is also checked: the coupling's energy residual over the steady revolution must stay
+within ``ENERGY_TOLERANCE`` of the energy the couplings carried, and the stack may not be
+compressed beyond its flat length or separated by more than the tool's travel."""
 
 import math
 
 import numpy as np
 
-SETTLE = 2e-3  # relative cycle-to-cycle change that counts as settled
-CYCLES_SETTLED = 3  # ... for this many successive revolutions
+SETTLE = 2e-3  # what the transient may still change, relative to the amplitude
+CYCLES_SETTLED = 2  # ... for this many successive revolutions
+# The coupling's energy residual over the energy the couplings carried, per steady revolution.
+# Calibrated on the validation cases: the explicit masters' amplitude error is 10-20 times this
+# ratio (Gauss-Seidel at 1 ms: 2.7e-3 and 4.9 %; at 0.2 ms: 4.9e-4 and 0.95 %; Jacobi at 1 ms:
+# 1.0e-2 and 10 %), the interface-Jacobian master at its tolerance 1e-5 stays below 5e-6.
+ENERGY_TOLERANCE = 1e-3
 METRICS = ("x_top_amplitude", "delta_stack_min", "delta_stack_max", "F_bit_min", "F_bit_mean", "F_bit_max",
-           "stroke_used", "energy_dissipated_per_cycle", "settled_time")  # the numbers of a row
+           "stroke_used", "energy_dissipated_per_cycle", "energy_error", "settled_time")  # the numbers of a row
 
 
 def cycles(frame, period):
@@ -17,8 +31,8 @@ def cycles(frame, period):
     t = frame["time"].to_numpy()
     count = int(math.floor(t[-1] / period + 1e-9))
     edges = np.arange(count + 1) * period
-    starts = np.searchsorted(t, edges[:-1] - 1e-12, side="left")
-    ends = np.searchsorted(t, edges[1:] + 1e-12, side="right")
+    starts = np.searchsorted(t, edges[:-1] - 1e-9 * period, side="left")
+    ends = np.searchsorted(t, edges[1:] + 1e-9 * period, side="right")
     return [np.arange(a, b) for a, b in zip(starts, ends)]
 
 
@@ -27,44 +41,43 @@ def time_mean(values, t):
     return float(np.trapezoid(values, t) / np.ptp(t)) if len(t) > 1 else float(values[0])
 
 
-def revolution_means(t, x, period, count):
-    """The mean of the piecewise-linear x(t) over each of ``count`` revolutions, integrated
-    exactly between the revolution boundaries (which fall between samples: summing whole
-    samples instead gives an error of order step / period that beats with the sampling)."""
-    cumulative = np.concatenate(([0.0], np.cumsum(np.diff(t) * (x[1:] + x[:-1]) / 2)))
-    edges = np.arange(count + 1) * period
-    i = np.clip(np.searchsorted(t, edges, side="right") - 1, 0, len(t) - 2)
-    s, h = edges - t[i], t[i + 1] - t[i]
-    integral = cumulative[i] + x[i] * s + (x[i + 1] - x[i]) * s ** 2 / (2 * h)
-    return np.diff(integral) / period
+def persistence(modes, period):
+    """min |1 - q| / |q| over the modes (rows with omega [rad/s] and zeta): how little a transient
+    of the mode that lingers most changes over a revolution, per unit of what it has left."""
+    omega, zeta = modes["omega"].to_numpy(), modes["zeta"].to_numpy()
+    q = np.exp(omega * (-zeta + 1j * np.sqrt(np.clip(1 - zeta**2, 0, None))) * period)
+    return float(np.min(np.abs(1 - q) / np.abs(q))) if len(omega) else 1.0
 
 
-def settled_time(frame, period):
-    """When the response became periodic: the start of the first of ``CYCLES_SETTLED``
-    successive revolution-to-revolution changes below ``SETTLE``; NaN if it has not."""
+def settled_time(frame, period, persist, latest=False):
+    """The end of the first of ``CYCLES_SETTLED`` successive revolutions after which the transient
+    has less than ``SETTLE`` of the amplitude left to change; NaN if there is none. ``persist``:
+    :func:`persistence` of the system's modes at this period. ``latest``: judge only the last
+    revolutions (a run checked every revolution stops at the first that settles)."""
     x, t = frame["x_top"].to_numpy(), frame["time"].to_numpy()
     revolutions = cycles(frame, period)
-    if len(revolutions) < CYCLES_SETTLED + 1:
-        return math.nan
-    stats = np.column_stack(([np.ptp(x[r]) / 2 for r in revolutions], revolution_means(t, x, period, len(revolutions))))
-    scale = max(stats[-1, 0], 1e-12)
-    change = np.max(np.abs(np.diff(stats, axis=0)), axis=1) / scale
+    first = max(1, len(revolutions) - CYCLES_SETTLED) if latest else 1
     below = 0
-    for k, value in enumerate(change):
-        below = below + 1 if value < SETTLE else 0
+    for k in range(first, len(revolutions)):
+        now = revolutions[k]
+        change = np.max(np.abs(x[now] - np.interp(t[now] - period, t, x)))
+        amplitude = np.ptp(x[now]) / 2
+        below = below + 1 if change / persist < SETTLE * max(amplitude, 1e-15) else 0
         if below >= CYCLES_SETTLED:
-            return (k - CYCLES_SETTLED + 2) * period
+            return (k + 1) * period
     return math.nan
 
 
-def steady_state(frame, rpm, amplitude, flat_at, travel, since=0.0):
+def steady_state(frame, rpm, amplitude, flat_at, travel, persist=1.0):
     """The metrics of the steady state and when the response settled. Settled: the last
     revolution. Not settled within the run (NaN, converged = False; e.g. the impact oscillation
-    of a flat stack): the worst over every revolution from ``since`` (once the start has died
-    away), so that a flat stack reached in some revolutions is not missed by the last one.
-    ``flat`` (compression >= ``flat_at``) and ``lift_off`` describe this steady state, not the
-    start-up (which the study's impulsive start exaggerates); ``stroke_used`` is the largest
-    compression over the tool's ``travel``; the mean force and the energy are per revolution."""
+    of a flat stack): the worst over the revolutions of the second half of the run, so that a
+    flat stack reached in some revolutions is not missed by the last one. ``flat``
+    (compression >= ``flat_at``) and ``lift_off`` describe this steady state; ``stroke_used`` is
+    the largest compression over the tool's ``travel``; the mean force and the energies are per
+    revolution; ``energy_error`` is the coupling's energy residual over the energy the couplings
+    carried (NaN for a run without coupling). ``problem`` says why a row is not to be trusted,
+    or is empty."""
     x, delta, force = (frame[c].to_numpy() for c in ("x_top", "delta_stack", "F_bit"))
     time = frame["time"].to_numpy()
     if rpm <= 0 or amplitude == 0:
@@ -74,9 +87,8 @@ def steady_state(frame, rpm, amplitude, flat_at, travel, since=0.0):
         revolutions = cycles(frame, period)
         if len(revolutions) < CYCLES_SETTLED + 1:
             raise ValueError(f"the run covers {len(revolutions)} revolutions; at least {CYCLES_SETTLED + 1} are needed")
-        settled = settled_time(frame, period)
-        window = revolutions[-1:] if not math.isnan(settled) else \
-            [r for r in revolutions[:-1] if time[r[0]] >= since - 1e-12] + revolutions[-1:]
+        settled = settled_time(frame, period, persist)
+        window = revolutions[-1:] if not math.isnan(settled) else revolutions[len(revolutions) // 2:]
     steady = np.unique(np.concatenate(window))
     metrics = {
         "x_top_amplitude": float(max(np.ptp(x[r]) for r in window) / 2),
@@ -87,11 +99,37 @@ def steady_state(frame, rpm, amplitude, flat_at, travel, since=0.0):
         "settled_time": settled, "converged": bool(not math.isnan(settled)),
         "flat": bool(np.max(delta[steady]) >= flat_at), "lift_off": bool(np.min(delta[steady]) <= 0.0),
     }
-    if period is None:
-        metrics["energy_dissipated_per_cycle"] = 0.0
-    else:
-        # in steady state what the rock puts in per revolution is what the string dissipates
-        omega = 2 * math.pi * rpm / 60
-        work = [np.trapezoid(-force[r] * amplitude * omega * np.cos(omega * time[r]), time[r]) for r in window]
-        metrics["energy_dissipated_per_cycle"] = float(np.mean(work))
+    metrics["energy_dissipated_per_cycle"], metrics["energy_error"] = _energies(frame, window, rpm, amplitude)
+    metrics["problem"] = _problem(metrics, flat_at, travel)
     return metrics
+
+
+def _energies(frame, window, rpm, amplitude):
+    """Per revolution: what the rock put in (in steady state what the string dissipates), and the
+    coupling's energy residual over the energy the couplings carried (the worst revolution)."""
+    if rpm <= 0 or amplitude == 0:
+        return 0.0, math.nan
+    time, force = frame["time"].to_numpy(), frame["F_bit"].to_numpy()
+    omega = 2 * math.pi * rpm / 60
+    work = float(np.mean([np.trapezoid(-force[r] * amplitude * omega * np.cos(omega * time[r]), time[r])
+                          for r in window]))
+    if "energy_residual" not in frame:
+        return work, math.nan
+    residual, exchanged = (frame[c].to_numpy() for c in ("energy_residual", "energy_exchanged"))
+    share = [_share(residual[r[-1]] - residual[r[0]], exchanged[r[-1]] - exchanged[r[0]]) for r in window]
+    return work, float(max(share))
+
+
+def _share(part, whole):
+    return part / whole if whole > 0 else (0.0 if part == 0 else math.inf)
+
+
+def _problem(metrics, flat_at, travel):
+    if metrics["energy_error"] > ENERGY_TOLERANCE:
+        return (f"the coupling's energy residual is {metrics['energy_error']:.2g} of the energy it carried over a "
+                f"steady revolution (allowed {ENERGY_TOLERANCE:g}): the co-simulation is not accurate here")
+    if math.isfinite(flat_at) and (metrics["delta_stack_max"] > flat_at + travel or metrics["delta_stack_min"] < -travel):
+        return (f"the stack compression ranges over [{metrics['delta_stack_min'] * 1e3:.3g}, "
+                f"{metrics['delta_stack_max'] * 1e3:.3g}] mm: beyond its flat length ({flat_at * 1e3:.3g} mm) or "
+                f"separated by more than the tool's travel ({travel * 1e3:.3g} mm), which no tool allows")
+    return ""

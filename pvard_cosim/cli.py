@@ -60,8 +60,6 @@ def cmd_spring_curve(args):
 def cmd_study(args):
     """The main job: the spring curves, the Figure 33 sweep co-simulated, a sample of its points
     validated against the reference ODE, and a summary, into one folder."""
-    import pandas as pd
-
     from . import sweep
     from .master.algorithms import master_class
     from .modes import modes
@@ -72,32 +70,28 @@ def cmd_study(args):
     for number in spring_curves.FIGURES:
         csv, png = write_figure(number, out / "spring_curves")
         lines.append(f"- Figure {number}: `{png.relative_to(out)}`, data `{csv.relative_to(out)}`")
-    grid = {"zeta": list(STUDY_ZETAS), "rpm": [float(r) for r in range(0, 601, args.rpm_step)]}
     base = {"I": 20, "J": 1, "amplitude": 0.5e-3}
-    options = dict(scheduler=args.scheduler, store=out / "figure33.csv")
-    coarse = sweep.run("CompliantSDS", grid, base=base, **options)
-    # each curve's peak located to --refine rpm: up to three speeds either side of its coarse peak
-    offsets = [k * args.refine for k in (-3, -2, -1, 1, 2, 3) if 0 < abs(k) * args.refine <= args.rpm_step / 2]
-    peaks = coarse.loc[coarse.groupby("zeta")["x_top_amplitude"].idxmax(), ["zeta", "rpm"]].values
-    refined = [{**base, "zeta": zeta, "rpm": float(peak + offset)} for zeta, peak in peaks for offset in offsets
-               if peak + offset > 0]
-    table = pd.concat([coarse, sweep.run_points("CompliantSDS", refined, **options)], ignore_index=True)
-    table = table.sort_values(["zeta", "rpm"]).reset_index(drop=True)
+    # the grid, and around each curve's natural frequency a quarter of its half-power bandwidth apart
+    grid = sweep.points_of("CompliantSDS", {"zeta": list(STUDY_ZETAS), "rpm": list(range(0, 601, args.rpm_step))}, base)
+    points = sweep.with_resonances("CompliantSDS", grid, args.rpm_step)
+    table = sweep.run_points("CompliantSDS", points, scheduler=args.scheduler, store=out / "figure33.csv")
     png = plots.sweep_figure(table, out / "figure33.png", "Figure 33: damping ratio (I = 20, J = 1, a = 0.5 mm)", "zeta",
                              system="CompliantSDS")
     lowest = modes("CompliantSDS", base).iloc[0]
     lines += ["", "## Figure 33: top-displacement amplitude against rotary speed", "",
-              f"`{png.relative_to(out)}`, data `figure33.csv` (co-simulated: {sweep.MASTER} master, "
-              f"at most {default_step * 1e3:g} ms, {sweep.SAMPLES} samples per revolution or more). "
+              f"`{png.relative_to(out)}`, data `figure33.csv` ({len(table)} points co-simulated: {sweep.MASTER} "
+              f"master, at most {default_step * 1e3:g} ms, {sweep.SAMPLES} samples per revolution or more; around "
+              "each natural frequency a quarter of its half-power bandwidth apart). "
               f"Lowest natural frequency at static equilibrium: "
               f"{lowest['rpm']:.0f} rpm (its damping ratio is zeta / 3: three rubbers in series).", "",
               "| zeta | resonance [rpm] | peak amplitude [mm] | stack flat at [rpm] | periodic | failed |",
               "|---|---|---|---|---|---|"]
     for zeta, rows in table.groupby("zeta"):
         peak = rows.loc[rows["x_top_amplitude"].idxmax()]
-        flat = ", ".join(f"{r:g}" for r in rows.loc[rows["flat"].astype(bool), "rpm"]) or "never"
+        flat = rows.loc[rows["flat"].astype(bool), "rpm"]
+        flat = f"{flat.min():.1f} to {flat.max():.1f}" if len(flat) else "never"
         failed = int(sweep.failed(rows).sum())
-        lines.append(f"| {zeta:g} | {peak['rpm']:g} | {peak['x_top_amplitude'] * 1e3:.2f} | {flat} | "
+        lines.append(f"| {zeta:g} | {peak['rpm']:.1f} | {peak['x_top_amplitude'] * 1e3:.2f} | {flat} | "
                      f"{int(rows['converged'].sum())}/{len(rows)} | {failed} |")
     curve = table[(table["zeta"] == 0.15) & (table["rpm"] > 0)]
     speeds = curve["rpm"].to_numpy()
@@ -111,7 +105,7 @@ def cmd_study(args):
     for _, ref in checked.iterrows():
         cos = table[(table["zeta"] == 0.15) & (table["rpm"] == ref["rpm"])].iloc[0]
         error = abs(cos["x_top_amplitude"] - ref["x_top_amplitude"]) / ref["x_top_amplitude"]
-        lines.append(f"| 0.15 | {ref['rpm']:g} | {cos['x_top_amplitude'] * 1e3:.3f} | "
+        lines.append(f"| 0.15 | {ref['rpm']:.1f} | {cos['x_top_amplitude'] * 1e3:.3f} | "
                      f"{ref['x_top_amplitude'] * 1e3:.3f} | {error:.2%} |")
     summary = out / "summary.md"
     summary.write_text("\n".join(lines) + "\n")
@@ -199,8 +193,11 @@ def cmd_sweep(args):
     tables = []
     for system in systems:
         store = out / (f"{name}.csv" if len(systems) == 1 else f"{name}_{system}.csv")
-        table = sweep.run(system, config["grid"], base=config["base"], master=config["master"], step=config["step"],
-                          engine=args.engine, scheduler=args.scheduler, store=store)
+        points = sweep.points_of(system, config["grid"], config["base"])
+        if config["resonances"]:
+            points = sweep.with_resonances(system, points, config["resonances"])
+        table = sweep.run_points(system, points, master=config["master"], step=config["step"], engine=args.engine,
+                                 scheduler=args.scheduler, store=store)
         tables.append(table.assign(system=system))
         print(store)
     print(plots.sweep_figure(pd.concat(tables, ignore_index=True), out / f"{name}.png", f"{' vs '.join(systems)} ({name})",
@@ -321,8 +318,6 @@ def build_parser():
     study = verbs.add_parser("study", help="the main job: every report, into one folder")
     study.add_argument("--out", default="results", help="output folder (default results)")
     study.add_argument("--rpm-step", type=int, default=10, help="rotary-speed spacing of the sweep (default 10 rpm)")
-    study.add_argument("--refine", type=int, default=10,
-                       help="spacing of the extra speeds around each curve's peak (default 10 rpm; 0: none)")
     study.add_argument("--scheduler", help="as for sweep (default: a local process pool)")
     study.set_defaults(run=cmd_study)
     return parser

@@ -10,18 +10,19 @@ import math
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
+import numpy as np
 import pandas as pd
 from fmpy.fmi1 import FMICallException
 
 from ..master.algorithms import DEFAULT as MASTER
 from ..modes import modes, periodic_start
 from ..reference.systems import DEFAULTS, make
-from .metrics import METRICS, persistence, settled_time, steady_state
+from .metrics import CYCLES_SETTLED, METRICS, persistence, settled_time, steady_state
 from .store import Store, key
 
 ENGINES = ("cosimulation", "fmu", "reference")  # component FMUs co-simulated, the system FMU, the reference ODE
 STARTS = ("periodic", "rest")  # on the linearised periodic response, or at static equilibrium
-MAX_TIME = 40.0  # s: a point not settled by then is reported unsettled
+MAX_TIME = 40.0  # s, or the revolutions the settle rule needs: a point not settled by then is unsettled
 STATIC_TIME = 1.0  # s: an unexcited point stays at its static equilibrium; this long shows it
 # Samples per revolution, at least: the peak between two samples is missed by at most
 # 1 - cos(pi / SAMPLES) of the amplitude (0.05 %).
@@ -64,7 +65,7 @@ def simulate_point(system, point, master=MASTER, step=None, engine="cosimulation
         period = 60.0 / rpm
         interval = sampling_step(period, step)
         persist = persistence(modes(system, point), period)
-        options = dict(stop_time=MAX_TIME, every=period,
+        options = dict(stop_time=max(MAX_TIME, (CYCLES_SETTLED + 1) * period), every=period,
                        until=lambda frame: not math.isnan(settled_time(frame, period, persist, latest=True)))
         begin = periodic_start(system, point) if start == "periodic" else {}
     else:
@@ -100,6 +101,33 @@ def _cost(frame):
     counters = frame.attrs.get("master", {})
     return {"simulated_time": float(frame["time"].iloc[-1]), "macro_steps": counters.get("steps", math.nan),
             "fmu_steps": sum(counters["do_steps"].values()) if "do_steps" in counters else math.nan}
+
+
+def resonance_speeds(system, point, spacing):
+    """Rotary speeds that resolve the resonance of ``point`` where a grid of ``spacing`` [rpm]
+    cannot: around the linearised natural frequency, over three half-power bandwidths (2 zeta f)
+    either side, a quarter bandwidth apart (a lightly damped peak is narrower than any grid).
+    None where the grid already puts four points into the bandwidth."""
+    mode = modes(system, point).iloc[0]
+    band = 2 * mode["zeta"] * mode["rpm"]
+    if band / 4 >= spacing:
+        return []
+    return [float(r) for r in mode["rpm"] + band / 4 * np.arange(-12, 13) if r > 0]
+
+
+def with_resonances(system, points, spacing):
+    """``points`` and, for each distinct setting of their other parameters, the
+    :func:`resonance_speeds` that a grid of ``spacing`` [rpm] misses."""
+    settings = {key({n: v for n, v in p.items() if n != "rpm"}): {n: v for n, v in p.items() if n != "rpm"}
+                for p in points}
+    extra = [{**setting, "rpm": rpm} for setting in settings.values()
+             for rpm in resonance_speeds(system, setting, spacing)]
+    seen, merged = set(), []
+    for point in points + extra:
+        if key(point) not in seen:
+            seen.add(key(point))
+            merged.append(point)
+    return merged
 
 
 def failed(table):

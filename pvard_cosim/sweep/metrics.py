@@ -45,8 +45,10 @@ def persistence(modes, period):
     """min |1 - q| / |q| over the modes (rows with omega [rad/s] and zeta): how little a transient
     of the mode that lingers most changes over a revolution, per unit of what it has left."""
     omega, zeta = modes["omega"].to_numpy(), modes["zeta"].to_numpy()
-    q = np.exp(omega * (-zeta + 1j * np.sqrt(np.clip(1 - zeta**2, 0, None))) * period)
-    return float(np.min(np.abs(1 - q) / np.abs(q))) if len(omega) else 1.0
+    # |1 - q| / |q| = |1/q - 1|; a mode that decays by e^-50 in a revolution is gone: cap it there
+    decay = np.minimum(zeta * omega * period, 50.0)
+    turn = omega * np.sqrt(np.clip(1 - zeta**2, 0, None)) * period
+    return float(np.min(np.abs(np.exp(decay - 1j * turn) - 1))) if len(omega) else 1.0
 
 
 def settled_time(frame, period, persist, latest=False):

@@ -8,6 +8,7 @@ and the cost (macro steps, rejected steps, fmi2DoStep calls, wall time).
 
 import math
 import time as clock
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -80,10 +81,14 @@ def run_case(case, steps=STEPS, masters=tuple(MASTERS), progress=print):
         for step in steps:
             row = {"case": case.name, "system": case.system, "master": master, "step": step}
             try:
-                run = cosimulate(case.system, master=master, step=step, stop_time=case.stop_time,
-                                 parameters=case.parameters)
+                with warnings.catch_warnings():  # the report shows the energy residual itself
+                    warnings.simplefilter("ignore")
+                    run = cosimulate(case.system, master=master, step=step, stop_time=case.stop_time,
+                                     parameters=case.parameters)
                 row.update(compare(run, ref, window=min(1.0, case.stop_time / 3)))
-                row.update({k: run.attrs["master"][k] for k in ("steps", "rejected", "do_steps", "wall_time")})
+                counters = run.attrs["master"]
+                row.update({k: counters[k] for k in ("steps", "rejected", "energy_error", "wall_time")})
+                row["do_steps"] = sum(counters["do_steps"].values())
                 row["status"] = "ok"
             except Diverged as error:
                 row["status"] = f"diverged: {error}"
@@ -111,17 +116,18 @@ def report(tables, out):
     lines = ["# Co-simulation against the reference ODE", "",
              "Errors are relative to the reference's range of each output; `amplitude` is the error of "
              "half the range of x_top over the last second; `order` the observed convergence order of the "
-             "x_top error between successive steps.", ""]
+             "x_top error between successive steps; `energy` the coupling's energy residual over the energy it "
+             "carried (an accurate coupling stays within 1e-3; beyond 0.5 the run is refused as Diverged).", ""]
     for case in CASES:
         part = table[table["case"] == case.name]
         if part.empty:
             continue
         lines += [f"## {case.name} ({case.system}, {case.parameters or 'defaults'}, {case.stop_time:g} s)", "",
-                  "| master | step [s] | x_top max | delta_stack max | F_bit max | amplitude | order | steps | rejected | wall [s] | status |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| master | step [s] | x_top max | delta_stack max | F_bit max | amplitude | order | energy | steps | rejected | wall [s] | status |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for _, r in part.iterrows():
             cells = [r["master"], f"{r['step']:g}"] + [_number(r.get(k)) for k in
-                     ("x_top_max", "delta_stack_max", "F_bit_max", "amplitude_error", "order")]
+                     ("x_top_max", "delta_stack_max", "F_bit_max", "amplitude_error", "order", "energy_error")]
             cells += [_count(r.get("steps")), _count(r.get("rejected")), _number(r.get("wall_time"), ".2f"),
                       r["status"] if r["status"] == "ok" else "**" + r["status"] + "**"]
             lines.append("| " + " | ".join(cells) + " |")

@@ -3,12 +3,15 @@
     pvard_cosim.cosimulate("CompliantSDS", stop_time=5.0)
 """
 
+import warnings
+
 import numpy as np
 import pandas as pd
 import sympy as sp
 
 from .algorithms import DEFAULT, MASTERS, Master, master_class
 from .coupled import Diverged
+from .energy import ENERGY_TOLERANCE
 from .coupling import plan, system_plan
 from .ssp import export_ssp
 
@@ -45,9 +48,15 @@ def _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_t
     frame_of = _frames(the_plan, runner)
     times, records = runner.run(stop_time, until and (lambda t, r: until(frame_of(t, r))), every)
     result = frame_of(times, records)
+    share = runner.energies.share(records) if runner.coupled.bonds else 0.0
     result.attrs["master"] = {"name": name, "step": runner.step, "tolerance": runner.tolerance,
-                              "output_interval": runner.output_interval,
-                              "extrapolation": runner.extrapolation, **runner.counters()}
+                              "output_interval": runner.output_interval, "extrapolation": runner.extrapolation,
+                              "energy_error": share, **runner.counters()}
+    if share > ENERGY_TOLERANCE:
+        warnings.warn(f"{the_plan.system}, {name} master at {runner.step:g} s: the coupling's energy residual is "
+                      f"{share:.2g} of the energy it carried (an accurate coupling stays within {ENERGY_TOLERANCE:g}): "
+                      "expect errors of several per cent; the default master meets the validation targets",
+                      stacklevel=3)
     return result
 
 

@@ -18,6 +18,11 @@ from . import stepper
 from .coupled import Diverged
 
 REFUSED_SHARE = 0.5
+# What an accurate coupling keeps its residual within, as a share of the energy it carried.
+# Calibrated on the validation cases: the explicit masters' amplitude error is 10-20 times this
+# ratio (Gauss-Seidel at 1 ms: 2.7e-3 and 4.9 %; at 0.2 ms: 4.9e-4 and 0.95 %; Jacobi at 1 ms:
+# 1.0e-2 and 10 %), the interface-Jacobian master at its tolerance 1e-5 stays below 5e-6.
+ENERGY_TOLERANCE = 1e-3
 NOISE = 1e-9  # J: residuals below this are rounding, whatever was exchanged
 RESIDUAL, CARRIED, EXCHANGED = range(len(stepper.ENERGIES))
 
@@ -40,6 +45,15 @@ class Energies:
         return {"energy_residual": self._sum(rows, self.couplings, RESIDUAL),
                 "energy_exchanged": self._sum(rows, self.couplings, EXCHANGED),
                 "energy_source": self._sum(rows, self.sources, CARRIED)}
+
+    def share(self, rows):
+        """The coupling's energy residual over the energy the couplings carried, over ``rows``."""
+        columns = self.columns(rows[[0, -1]])
+        carried = columns["energy_exchanged"][1] - columns["energy_exchanged"][0]
+        residual = columns["energy_residual"][1] - columns["energy_residual"][0]
+        if residual <= NOISE:
+            return 0.0
+        return residual / carried if carried > 0 else float("inf")
 
     def check(self, times, rows):
         """Refuses a stretch of a run (its rows, the first one where it starts) whose coupling

@@ -17,11 +17,7 @@ import numpy as np
 
 SETTLE = 2e-3  # what the transient may still change, relative to the amplitude
 CYCLES_SETTLED = 2  # ... for this many successive revolutions
-# The coupling's energy residual over the energy the couplings carried, per steady revolution.
-# Calibrated on the validation cases: the explicit masters' amplitude error is 10-20 times this
-# ratio (Gauss-Seidel at 1 ms: 2.7e-3 and 4.9 %; at 0.2 ms: 4.9e-4 and 0.95 %; Jacobi at 1 ms:
-# 1.0e-2 and 10 %), the interface-Jacobian master at its tolerance 1e-5 stays below 5e-6.
-ENERGY_TOLERANCE = 1e-3
+from ..master.energy import ENERGY_TOLERANCE  # per steady revolution here
 METRICS = ("x_top_amplitude", "delta_stack_min", "delta_stack_max", "F_bit_min", "F_bit_mean", "F_bit_max",
            "stroke_used", "energy_dissipated_per_cycle", "energy_error", "settled_time")  # the numbers of a row
 

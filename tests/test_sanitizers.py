@@ -79,7 +79,8 @@ def test_the_stepping_loop_is_sanitizer_clean(tmp_path):
                     "-lm"], check=True)
     env = {**os.environ, "LD_PRELOAD": libasan(), "PVARD_STEPPER": str(library),
            "ASAN_OPTIONS": "detect_leaks=0:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=1"}
-    done = subprocess.run([sys.executable, "-c", MASTERS_DRIVER], env=env, capture_output=True, text=True, timeout=600)
+    done = subprocess.run([sys.executable, "-c", MASTERS_DRIVER], env=env, capture_output=True, text=True, timeout=600,
+                          cwd=tmp_path)  # the installed package, not a source checkout
     assert done.returncode == 0, done.stderr[-3000:]
     assert "AddressSanitizer" not in done.stderr and "runtime error" not in done.stderr, done.stderr[-3000:]
     assert done.stdout.count("refused") == 3

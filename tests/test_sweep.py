@@ -49,7 +49,8 @@ def test_an_interrupted_sweep_resumes_to_the_uninterrupted_result(tmp_path):
     store = tmp_path / "sweep.csv"
     script = (f"from pvard_cosim import sweep; sweep.run('CompliantSDS', {grid!r}, store={str(store)!r}, "
               "progress=False)")
-    process = subprocess.Popen([sys.executable, "-c", script])
+    # run where the installed package, not a source checkout's, is imported
+    process = subprocess.Popen([sys.executable, "-c", script], cwd=tmp_path)
     deadline = time.time() + 300
     while time.time() < deadline and (not store.exists() or store.read_text().count("\n") < 2):
         time.sleep(0.2)

@@ -11,8 +11,8 @@ from .energy import Energies
 
 # Rows a run's buffers start with at most (they double when full).
 CHUNK = 4096
-# The energy balance is judged over stretches of at least this many steps (a few steps of a
-# start-up are too short to tell a coupling error from the transient).
+# The energy balance is judged over stretches of at least this many recorded rows (a few steps
+# of a start-up are too short to tell a coupling error from the transient).
 ENERGY_WINDOW = 200
 
 
@@ -21,13 +21,14 @@ class Master:
 
     A master sets ``kind`` (the compiled scheme) and its defaults: ``default_step`` [s] and
     ``default_tolerance``. A row is recorded at every multiple of ``output_interval`` (a whole
-    number of steps; the default: every step) with the energy each bond carried and its residual: what the two FMUs of a connection saw pass through it must agree
-    (ECCO's power residual). Counters kept: ``steps`` (accepted macro steps), ``rejected``
-    (macro steps rolled back and retried smaller), ``passes`` (FMU passes over a step),
-    ``jacobians`` (interface-Jacobian measurements), ``do_steps`` (fmi2DoStep calls per FMU),
-    ``wall_time`` [s]. A blow-up, a step that does not converge, or a coupling that creates more
-    energy than the sources put in raises :class:`~pvard_cosim.master.coupled.Diverged`
-    naming the time, the interface and the residual.
+    number of steps; the default: every step), with the energy each bond carried and its
+    residual (what the two FMUs of a connection received together: ECCO's power residual).
+    Counters kept: ``steps`` (accepted macro steps), ``rejected`` (macro steps rolled back and
+    retried smaller), ``passes`` (passes of the FMUs over a step), ``jacobians`` (interface
+    Jacobians measured), ``do_steps`` (fmi2DoStep calls per FMU), ``wall_time`` [s]. A blow-up,
+    a step that does not converge, or a stretch whose coupling made up more than half of the
+    energy it carried raises :class:`~pvard_cosim.master.coupled.Diverged`, naming the time, the
+    interface and the residual.
     """
 
     name = kind = None

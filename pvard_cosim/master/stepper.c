@@ -24,7 +24,6 @@
  *                 rolled back and halved; the step grows back by doubling.
  *
  * Build: a plain shared library (no Python API), loaded with ctypes. */
-#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -65,7 +64,6 @@ enum { DONE = 0, FULL = 1, FMI_ERROR = -1, DIVERGED = -2, NO_CONVERGENCE = -3, B
 typedef struct {
     char message[1024];
     unsigned long count;
-    int status;
 } Log;
 
 /* The FMUs' logger: formats the message into the Log its componentEnvironment points to, so
@@ -75,13 +73,13 @@ API void stepper_logger(fmi2ComponentEnvironment environment, fmi2String instanc
     Log *log = (Log *)environment;
     va_list args;
     (void)instance;
+    (void)status;
     (void)category;
     if (!log || !message) return;
     va_start(args, message);
     vsnprintf(log->message, sizeof log->message, message, args);
     va_end(args);
     log->count++;
-    log->status = (int)status;
 }
 
 /* The fmi2 functions of one FMU that the loop calls (Python fills this from the loaded library). */
@@ -131,14 +129,14 @@ typedef struct {
     /* Time runs on a grid of 2^-LEVELS of the largest step: t = tick * quantum exactly, the
      * step is `stride` ticks (a power of two), halved and doubled on that grid, so a run
      * passes through every multiple of the largest step and of the output interval. */
-    double h_max, quantum, h_prev, h_prev2, rtol;
+    double quantum, h_prev, h_prev2, rtol;
     unsigned long long tick, stride, output_stride;
     unsigned long good_steps;
 
     double t;
     double *y, *y_new, *dy, *u, *u_prev, *u_prev2, *u_end, *slope, *scale;
     size_t nc, *coupled;     /* inputs fed by non-source units: the unknowns of IJCSA */
-    double *U, *U_pred, *R, *dU, *S, *A, *y_base;
+    double *U, *R, *dU, *S, *A, *y_base;
     size_t *pivot;
     double S_h;              /* the step S was measured at; 0: not measured (S = 0) */
     int have_prev;           /* accepted points behind t: 0, 1 or 2 (u_prev, u_prev2) */
@@ -156,6 +154,8 @@ typedef struct {
 } Stepper;
 
 static void *zeros(size_t n, size_t size) { return calloc(n ? n : 1, size); }
+
+API void stepper_free(Stepper *m);
 
 API Stepper *stepper_new(size_t n_units, size_t ny, size_t nr, size_t nu, size_t n_bonds) {
     Stepper *m = zeros(1, sizeof *m);
@@ -185,7 +185,6 @@ API Stepper *stepper_new(size_t n_units, size_t ny, size_t nr, size_t nu, size_t
     m->scale = zeros(nu, sizeof(double));
     m->coupled = zeros(nu, sizeof *m->coupled);
     m->U = zeros(nu, sizeof(double));
-    m->U_pred = zeros(nu, sizeof(double));
     m->R = zeros(nu, sizeof(double));
     m->dU = zeros(nu, sizeof(double));
     m->S = zeros(ny * nu, sizeof(double));
@@ -195,6 +194,13 @@ API Stepper *stepper_new(size_t n_units, size_t ny, size_t nr, size_t nu, size_t
     m->power = zeros(n_bonds, sizeof(double));
     m->failed_unit = -1;
     m->failed_index = -1;
+    if (!m->units || !m->source || !m->sign || !m->quantity || !m->unit_of_output || !m->unit_of_input ||
+        !m->bonds || !m->order || !m->y || !m->y_new || !m->y_base || !m->dy || !m->u || !m->u_prev ||
+        !m->u_prev2 || !m->u_end || !m->slope || !m->scale || !m->coupled || !m->U || !m->R || !m->dU ||
+        !m->S || !m->A || !m->pivot || !m->energy || !m->power) {
+        stepper_free(m);
+        return NULL;
+    }
     return m;
 }
 
@@ -213,7 +219,7 @@ API void stepper_free(Stepper *m) {
     free(m->bonds);
     free(m->order); free(m->y); free(m->y_new); free(m->y_base); free(m->dy); free(m->u);
     free(m->u_prev); free(m->u_prev2); free(m->u_end); free(m->slope); free(m->scale); free(m->coupled);
-    free(m->U); free(m->U_pred); free(m->R); free(m->dU); free(m->S); free(m->A);
+    free(m->U); free(m->R); free(m->dU); free(m->S); free(m->A);
     free(m->pivot); free(m->power); free(m->energy);
     free(m);
 }
@@ -288,7 +294,6 @@ API int stepper_configure(Stepper *m, int kind, double step, unsigned long steps
     if (!(step > 0.0) || !isfinite(step)) return bad_call(m, "the step must be positive");
     if (steps_per_output < 1) return bad_call(m, "the output interval must be at least one step");
     m->kind = kind;
-    m->h_max = step;
     m->quantum = ldexp(step, -LEVELS);
     m->stride = 1ULL << LEVELS;
     m->output_stride = steps_per_output * m->stride;
@@ -669,8 +674,7 @@ static int ijcsa_attempt(Stepper *m, double h) {
     }
     for (c = 0; c < m->nc; c++) {
         k = m->coupled[c];
-        m->U_pred[c] = predicted(m, k, h);
-        m->U[c] = m->U_pred[c];
+        m->U[c] = predicted(m, k, h);
     }
     for (n = 0; n < MAX_PASSES; n++) {
         int status = pass(m, h, n == 0);

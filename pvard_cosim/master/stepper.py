@@ -18,7 +18,7 @@ ENERGIES = ("residual", "carried", "exchanged")  # recorded per bond, cumulative
 class Log(ctypes.Structure):
     """One FMU instance's last log message (the instance's componentEnvironment)."""
 
-    _fields_ = [("message", ctypes.c_char * 1024), ("count", ctypes.c_ulong), ("status", ctypes.c_int)]
+    _fields_ = [("message", ctypes.c_char * 1024), ("count", ctypes.c_ulong)]
 
 
 class Functions(ctypes.Structure):

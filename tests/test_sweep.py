@@ -45,7 +45,8 @@ def test_a_sweep_on_a_dask_local_cluster(tmp_path):
 
 
 def test_an_interrupted_sweep_resumes_to_the_uninterrupted_result(tmp_path):
-    grid = {"rpm": [120.0, 180.0, 240.0, 300.0]}
+    # lightly damped points near the resonance take longest: killed after the first row is stored
+    grid = {"zeta": [0.05], "rpm": [150.0, 180.0, 200.0, 205.0, 210.0, 215.0, 220.0, 230.0, 250.0, 300.0]}
     store = tmp_path / "sweep.csv"
     script = (f"from pvard_cosim import sweep; sweep.run('CompliantSDS', {grid!r}, store={str(store)!r}, "
               "progress=False)")
@@ -53,14 +54,14 @@ def test_an_interrupted_sweep_resumes_to_the_uninterrupted_result(tmp_path):
     process = subprocess.Popen([sys.executable, "-c", script], cwd=tmp_path)
     deadline = time.time() + 300
     while time.time() < deadline and (not store.exists() or store.read_text().count("\n") < 2):
-        time.sleep(0.2)
+        time.sleep(0.01)
     process.send_signal(signal.SIGKILL)
     process.wait()
     done = pd.read_csv(store)
-    assert 1 <= len(done) < 4  # killed part-way
+    assert 1 <= len(done) < len(grid["rpm"])  # killed part-way
     resumed = sweep.run("CompliantSDS", grid, store=store, progress=False)
     fresh = sweep.run("CompliantSDS", grid, progress=False)
-    assert len(pd.read_csv(store)) == 4  # only the missing points were added
+    assert len(pd.read_csv(store)) == len(grid["rpm"])  # only the missing points were added
     pd.testing.assert_frame_equal(resumed[["rpm"] + METRICS], fresh[["rpm"] + METRICS], rtol=1e-12)
 
 

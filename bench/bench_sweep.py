@@ -1,5 +1,5 @@
 """Sweep costs and accuracy on this machine, for the study's Figure 33 (6 damping ratios x 61
-speeds, 0-600 rpm at 10 rpm; I = 20, J = 1, a = 0.5 mm), each target printed with "met" or
+speeds, 0-600 rpm at 10 rpm; I = 20, J = 1, no plates, a = 0.5 mm), each target printed with "met" or
 "NOT met" from ratios measured in this one run:
 
 1. the full figure co-simulated on the default local process pool: <= 60 s wall, and <= 5x the
@@ -30,7 +30,7 @@ from pvard_cosim.master.instances import slave
 from pvard_cosim.modes import periodic_start
 
 ZETAS = [0.05, 0.1, 0.15, 0.3, 0.5, 1.0]
-BASE = {"I": 20, "J": 1, "amplitude": 0.5e-3}
+BASE = {"I": 20, "J": 1, "plates": 0, "amplitude": 0.5e-3}  # the study's operating point (pvard-cosim study)
 
 
 def timed(grid, **options):

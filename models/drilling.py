@@ -12,12 +12,17 @@ import sympy as sp
 from pvard_cosim.blocks import Component, time
 from pvard_cosim.physics import (LDS_SPRINGS, SYMPY, DrillString as StringData, FrictionGeometry, formation_stiffness,
                                  friction_direction, stack_load)
-from pvard_cosim.physics.rig import (FORMATION_DAMPING_RATIO, LDS_TOP_MASS, LOWER_BODY_MASS, SDS_RUBBERS, WOB_INTERCEPT,
-                                     WOB_PER_PLATE, damping_coefficient)
+from pvard_cosim.physics.stack import stack_length
+from pvard_cosim.physics.rig import (FORMATION_DAMPING_RATIO, LDS_STACK_SPACE, LDS_TOP_MASS, LOWER_BODY_MASS, SDS_RUBBERS,
+                                     WOB_INTERCEPT, WOB_PER_PLATE, damping_coefficient, top_mass)
+from pvard_cosim.physics.friction import ENERGY, STUDY
 from pvard_cosim.physics.rubber import lab_damping_coefficient, zhong_damping_ns_per_mm, zhong_stiffness_kn_per_mm
 from pvard_cosim.physics.units import G
 
 from .translational import Damper, Mass, PartialCompliant, PartialTwoFlanges, SpringDamper
+
+SDS_TOP_MASS = top_mass(2)  # kg, with the default two plates
+
 
 class TopDrive(Mass):
     """The SDS weight-on-bit mass: plates, rack and pinion, drill motor and swivel (4.2.1).
@@ -49,8 +54,8 @@ class PneumaticTopDrive(Mass):
         self.build(m, ("flange_b",), force=self.weight - m * G)
 
 
-def stack_law(delta, direction, disc, geometry, I, J, mu_e, mu_s, solid_stiffness):
-    return stack_load(delta, direction, disc, geometry, I, J, mu_e, mu_s, solid_stiffness, xp=SYMPY)
+def stack_law(delta, direction, disc, geometry, I, J, mu_e, mu_s, solid_stiffness, law):
+    return stack_load(delta, direction, disc, geometry, I, J, mu_e, mu_s, solid_stiffness, law, xp=SYMPY)
 
 
 class BellevilleStack(PartialCompliant):
@@ -58,22 +63,25 @@ class BellevilleStack(PartialCompliant):
     edge and surface friction. ``delta`` is the compression (-s_rel); the friction sign follows the
     compression rate through :func:`~pvard_cosim.physics.friction_direction` (a tanh).
 
-    Parameters: I, J [1]; mu_e, mu_s [1]; solid_stiffness [N/m]; static_load [N]
+    Parameters: I, J [1]; mu_e, mu_s [1]; friction_law [1] 0 energy-consistent, 1 the study's
+    eq. xxv; solid_stiffness [N/m]; static_load [N]
     Calculated: delta0 [m] static compression (solves P(delta0) = static_load), k_static [N/m]
     States: s_rel [m]
     """
 
-    def __init__(self, name, disc, I=1, J=1, mu_e=0.0, mu_s=0.0, solid_stiffness=None, static_load=0.0):
+    def __init__(self, name, disc, I=1, J=1, mu_e=0.0, mu_s=0.0, solid_stiffness=None, static_load=0.0,
+                 friction_law=ENERGY):
         super().__init__(name)
         I = self.parameter("I", I, min=1, integer=True, description="discs in series")
         J = self.parameter("J", J, min=1, integer=True, description="discs in parallel")
         mu_e = self.parameter("mu_e", mu_e, min=0.0, max=1.0, description="edge friction coefficient")
         mu_s = self.parameter("mu_s", mu_s, min=0.0, max=1.0, description="surface friction coefficient")
+        friction_law = friction_law_parameter(self, friction_law)
         k_solid = self.parameter("solid_stiffness", solid_stiffness or StringData.sds().stiffness, "N/m",
                                  min=0.0, min_open=True, description="stiffness of the flat stack")
         load = self.parameter("static_load", static_load, "N", min=0.0, description="compression at rest")
         geometry = disc_geometry(disc)
-        law = lambda d, direction: stack_law(d, direction, disc, geometry, I, J, mu_e, mu_s, k_solid)
+        law = lambda d, direction: stack_law(d, direction, disc, geometry, I, J, mu_e, mu_s, k_solid, friction_law)
         x = sp.Dummy("x", real=True)
         initial_stiffness = J / I * (disc.load_factor * (disc.free_height**2 * disc.thickness * disc.inv_M
                                                           + disc.thickness**3 * disc.inv_N))
@@ -85,6 +93,11 @@ class BellevilleStack(PartialCompliant):
         self.delta = self.variable("delta", "m", description="compression")
         self.equation(self.delta, -self.s_rel)
         self.equation(self.f, -law(self.delta, friction_direction(-self.v_rel, SYMPY)))
+
+
+def friction_law_parameter(component, value):
+    return component.parameter("friction_law", value, min=ENERGY, max=STUDY, integer=True,
+                               description="0: energy-consistent stack friction, 1: the study's eq. xxv as written")
 
 
 def disc_geometry(disc):
@@ -109,20 +122,22 @@ def selectable_disc(number, discs):
 
 
 class RubberDamper(Damper):
-    """Lab-scale neoprene rubbers as ideal dampers (eq. xii): d = 2 zeta sqrt(k m)/n.
+    """Lab-scale neoprene rubbers as ideal dampers (eq. xii): d = 2 zeta sqrt(k m)/n. The rings
+    sit between the tool's plates: with ``engaged`` (an expression, true while the plates are
+    pressed together) they push, and carry nothing once the plates part (the stack lifts off).
 
     Parameters: zeta [1]; rubbers [1] n in series; stiffness [N/m], mass [kg]: the equivalent
     stiffness and mass of eq. xii (the stack's tangent stiffness at rest and the top mass)
     """
 
-    def __init__(self, name, zeta=0.15, stiffness=1e5, mass=100.0, rubbers=3):
+    def __init__(self, name, zeta=0.15, stiffness=1e5, mass=100.0, rubbers=3, engaged=True):
         PartialTwoFlanges.__init__(self, name)
         zeta = self.parameter("zeta", zeta, min=0.0, description="damping ratio of one rubber")
         n = self.parameter("rubbers", rubbers, min=1, integer=True, description="rubbers in series")
         k = self.parameter("stiffness", stiffness, "N/m", min=0.0, min_open=True, description="equivalent stiffness")
         m = self.parameter("mass", mass, "kg", min=0.0, min_open=True, description="equivalent mass")
         d = self.parameter("d", lab_damping_coefficient(zeta, k, m, n, xp=SYMPY), "N.s/m", description="damping")
-        self.equation(self.f, d * self.v_rel)
+        self.equation(self.f, d * self.v_rel if engaged is True else sp.Piecewise((d * self.v_rel, engaged), (0.0, True)))
 
 
 class ZhongRubber(PartialCompliant):
@@ -150,7 +165,7 @@ class ZhongRubber(PartialCompliant):
 class PVARDTool(Component):
     """The p-VARD tool: a Belleville stack in parallel with a rubber damper (4.2.3).
 
-    Parameters: I, J, zeta, mu_e, mu_s; static_load [N] the WOB it carries at rest;
+    Parameters: I, J, zeta, mu_e, mu_s, friction_law; static_load [N] the WOB it carries at rest;
     sprung_mass [kg] the top mass (the "equivalent mass" of the rubber law); with disc=None,
     spring [1] the Table 6 spring (the LDS tool); s_rel_offset [m] the start off equilibrium
     Outputs: delta [m] stack compression
@@ -158,22 +173,28 @@ class PVARDTool(Component):
     """
 
     def __init__(self, name, disc, I=20, J=1, zeta=0.15, mu_e=0.0, mu_s=0.0, static_load=1128.7,
-                 sprung_mass=115.1, rubbers=SDS_RUBBERS, spring=3):
+                 sprung_mass=115.1, rubbers=SDS_RUBBERS, spring=3, friction_law=ENERGY):
         super().__init__(name)
-        if disc is None:  # the LDS tool: a Table 6 spring chosen by number
+        lds = disc is None
+        if lds:  # the LDS tool: a Table 6 spring chosen by number
             number = self.parameter("spring", spring, min=1, max=4, integer=True, description="Table 6 spring number")
             disc = selectable_disc(number, LDS_SPRINGS)
         I = self.parameter("I", I, min=1, integer=True, description="discs in series")
         J = self.parameter("J", J, min=1, integer=True, description="discs in parallel")
+        if lds:
+            length = stack_length(disc, I, J)
+            self.require(length <= LDS_STACK_SPACE, "the stack of I = %g x J = %g springs is %g m long; the LDS tool "
+                         f"holds {LDS_STACK_SPACE:g} m (5 in)", I, J, length)
         zeta = self.parameter("zeta", zeta, min=0.0, description="rubber damping ratio")
         mu_e = self.parameter("mu_e", mu_e, min=0.0, max=1.0, description="edge friction coefficient")
         mu_s = self.parameter("mu_s", mu_s, min=0.0, max=1.0, description="surface friction coefficient")
+        friction_law = friction_law_parameter(self, friction_law)
         load = self.parameter("static_load", static_load, "N", min=0.0, description="WOB carried at rest")
         mass = self.parameter("sprung_mass", sprung_mass, "kg", min=0.0, min_open=True, description="top mass")
         self.s_rel_offset = self.parameter("s_rel_offset", 0.0, "m",
                                            description="elongation at t = 0 beyond the static one (flange_b.s - flange_a.s)")
         self.flange_a, self.flange_b = self.flange("flange_a"), self.flange("flange_b")
-        stack = self.add(BellevilleStack("stack", disc, I, J, mu_e, mu_s, static_load=load))
+        stack = self.add(BellevilleStack("stack", disc, I, J, mu_e, mu_s, static_load=load, friction_law=friction_law))
         self.bind(stack.s_rel_offset, self.s_rel_offset)
         rubber = self.add(RubberDamper("rubber", zeta, stack.k_static, mass, rubbers))
         for part in (stack, rubber):
@@ -182,40 +203,49 @@ class PVARDTool(Component):
         self.delta = self.output("delta", stack.delta, "m", description="stack compression")
 
 
+BILATERAL, UNILATERAL = 0, 1  # the bit-rock contact: the study's spring, or one that cannot pull
+
+
+def contact_parameter(component, value):
+    return component.parameter("contact", value, min=BILATERAL, max=UNILATERAL, integer=True,
+                               description="0: bilateral bit-rock spring (the study), 1: the bit can leave the rock")
+
+
 class Formation(SpringDamper):
     """The rock under the bit: a stiff spring with parasitic damping, compressed by the WOB.
-    With ``contact_loss`` = 1 it cannot pull the bit (bit bounce); 0 keeps contact (the study).
+    ``contact`` = 1: a unilateral contact, the bit leaves the rock when the force would pull
+    (bit bounce); 0: the study's bilateral spring, which pulls the bit back.
 
     Outputs: F_bit [N] bit-rock force, compression positive
     """
 
-    def __init__(self, name, c, d, static_load, contact_loss=0):
-        self.contact_loss = contact_loss
+    def __init__(self, name, c, d, static_load, contact=BILATERAL):
+        self.contact = contact
         super().__init__(name, c, d, static_load)
         self.F_bit = self.variable("F_bit", "N", description="bit-rock force, compression positive")
         self.equation(self.F_bit, -self.f)
 
-
     def tension(self, linear):
-        loss = self.parameter("contact_loss", self.contact_loss, min=0, max=1, integer=True,
-                              description="1: the bit can lift off the rock")
+        contact = contact_parameter(self, self.contact)
         pressing = sp.Piecewise((linear, linear < 0), (0.0, True))
-        return sp.Piecewise((pressing, sp.Eq(loss, 1)), (linear, True))
+        return sp.Piecewise((pressing, sp.Eq(contact, UNILATERAL)), (linear, True))
+
 
 
 class DrillString(Component):
     """p-VARD lower body, drill string, bit and formation (4.2.2, 4.2.4), top to bottom.
 
-    The string is k = AE/l with damping ratio 0.01 on its one-third lumped mass, which sits at
-    the bit; the formation is the flat-punch stiffness of :func:`formation_stiffness` with
-    parasitic damping ratio 0.01 on the bit mass.
-    Parameters: static_load [N] the WOB arriving from above at rest; lower_body_mass [kg]
+    The string is k = AE/l with its damping ratio (0.01) referred to the mode it damps: the body
+    that vibrates on it, the lower body here, the top mass of the rigid string (``modal_mass``,
+    which the system binds); the formation is the flat-punch stiffness of
+    :func:`formation_stiffness` with parasitic damping ratio 0.01 on the bit mass.
+    Parameters: static_load [N] the WOB arriving from above at rest; modal_mass [kg]; contact [1]
     Outputs: F_bit [N]
     Connectors: flange_a (top), flange_b (the rock)
     """
 
     def __init__(self, name, static_load=1128.7, lower_body_mass=LOWER_BODY_MASS, string=None, k_formation=None,
-                 zeta_formation=FORMATION_DAMPING_RATIO, contact_loss=0):
+                 zeta_formation=FORMATION_DAMPING_RATIO, contact=BILATERAL, modal_mass=SDS_TOP_MASS):
         super().__init__(name)
         string = string or StringData.sds()
         load = self.parameter("static_load", static_load, "N", min=0.0, description="WOB from above at rest")
@@ -226,11 +256,15 @@ class DrillString(Component):
             self.connect(self.flange_a, lower.flange_a)
             load = load + lower.m * G
             top = lower.flange_b
-        pipe = self.add(SpringDamper("string", string.stiffness, string.damping, load))
+            modal_mass = lower.m
+        modal = self.parameter("modal_mass", modal_mass, "kg", min=0.0, min_open=True,
+                               description="the body vibrating on the string, its damping ratio's reference")
+        pipe = self.add(SpringDamper("string", string.stiffness,
+                                     damping_coefficient(string.zeta, string.stiffness, modal, SYMPY), load))
         bit = self.add(Mass("bit", string.lumped_mass))
         k_f = k_formation or formation_stiffness()
         d_f = damping_coefficient(zeta_formation, k_f, string.lumped_mass)
-        rock = self.add(Formation("formation", k_f, d_f, load + bit.m * G, contact_loss))
+        rock = self.add(Formation("formation", k_f, d_f, load + bit.m * G, contact))
         # a start off equilibrium: elongations follow the bodies' starts (the rock is at 0 at t = 0);
         # without the lower body the string's top is another FMU's body, bound by the system
         if lower_body_mass is not None:

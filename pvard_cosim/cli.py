@@ -70,15 +70,17 @@ def cmd_study(args):
     for number in spring_curves.FIGURES:
         csv, png = write_figure(number, out / "spring_curves")
         lines.append(f"- Figure {number}: `{png.relative_to(out)}`, data `{csv.relative_to(out)}`")
-    base = {"I": 20, "J": 1, "amplitude": 0.5e-3}
+    base = STUDY_BASE
     # the grid, and around each curve's natural frequency a quarter of its half-power bandwidth apart
     grid = sweep.points_of("CompliantSDS", {"zeta": list(STUDY_ZETAS), "rpm": list(range(0, 601, args.rpm_step))}, base)
     points = sweep.with_resonances("CompliantSDS", grid, args.rpm_step)
     table = sweep.run_points("CompliantSDS", points, scheduler=args.scheduler, store=out / "figure33.csv")
-    png = plots.sweep_figure(table, out / "figure33.png", "Figure 33: damping ratio (I = 20, J = 1, a = 0.5 mm)", "zeta",
+    png = plots.sweep_figure(table, out / "figure33.png", "Figure 33: damping ratio (I = 20, J = 1, no plates, a = 0.5 mm)", "zeta",
                              system="CompliantSDS")
     lowest = modes("CompliantSDS", base).iloc[0]
     lines += ["", "## Figure 33: top-displacement amplitude against rotary speed", "",
+              "I = 20, J = 1, no plates (inferred: the study's 300 rpm resonance and flat stack above 1.4 mm), "
+              "a = 0.5 mm.", "",
               f"`{png.relative_to(out)}`, data `figure33.csv` ({len(table)} points co-simulated: {sweep.MASTER} "
               f"master, at most {default_step * 1e3:g} ms, {sweep.SAMPLES} samples per revolution or more; around "
               "each natural frequency a quarter of its half-power bandwidth apart). "
@@ -99,7 +101,7 @@ def cmd_study(args):
     sample = {float(curve.loc[curve["x_top_amplitude"].idxmax(), "rpm"])}
     sample |= {float(speeds[abs(speeds - target).argmin()]) for target in (100.0, 450.0)}
     checked = sweep.run("CompliantSDS", {"zeta": [0.15], "rpm": sorted(sample)},
-                        base={"I": 20, "J": 1, "amplitude": 0.5e-3}, engine="reference", progress=False)
+                        base=STUDY_BASE, engine="reference", progress=False)
     lines += ["", "## Validation of a sample against the reference ODE", "",
               "| zeta | rpm | co-simulated [mm] | reference [mm] | error |", "|---|---|---|---|---|"]
     for _, ref in checked.iterrows():
@@ -113,6 +115,10 @@ def cmd_study(args):
 
 
 STUDY_ZETAS = (0.05, 0.1, 0.15, 0.3, 0.5, 1.0)
+# The study names no plates for Figures 33-35; no plates is the count that matches both what it
+# reports of this stack: a resonance "at 300 rpm" (296) and a flat stack "at amplitudes greater
+# than 1.4 mm" (first at 1.7 mm on a 0.1 mm grid; with one plate at 1.3 mm, and 252 rpm). Inferred.
+STUDY_BASE = {"I": 20, "J": 1, "plates": 0, "amplitude": 0.5e-3}
 
 
 def cmd_build(args):

@@ -1,6 +1,8 @@
 """The linearisation at static equilibrium (the reference model's analytic Jacobian at rest):
 natural frequencies, rotary speeds and damping ratios of its modes, and its periodic response
-to the rock."""
+to the rock. Stack friction is linearised stick-free: the tangent stiffness of the frictionless
+curve, no damping (friction is a hysteresis whose damping depends on the amplitude; the
+regularisation of its sign would put a steep viscous term at rest that hides every tool mode)."""
 
 import numpy as np
 import pandas as pd
@@ -12,7 +14,7 @@ def modes(system, parameters=None):
     """One row per underdamped mode, slowest first: omega [rad/s], f [Hz], rpm (the rotary speed
     whose excitation frequency it is), zeta."""
     model = make(system, parameters)
-    eigenvalues = np.linalg.eigvals(model.jacobian(0.0, np.zeros(len(model.nominal))))
+    eigenvalues = np.linalg.eigvals(model.jacobian(0.0, np.zeros(len(model.nominal)), sliding=False))
     oscillating = eigenvalues[eigenvalues.imag > 0]
     omega = np.abs(oscillating)
     order = np.argsort(omega)
@@ -32,6 +34,6 @@ def periodic_start(system, parameters=None):
         return dict.fromkeys(names, 0.0)
     by_position, by_velocity = model.rock_input()
     # y' = A y + b_s s_rock + b_v v_rock with s_rock = Im(a e^{i omega t}), v_rock = Im(i omega a e^{i omega t})
-    response = np.linalg.solve(1j * omega * np.eye(n) - model.jacobian(0.0, np.zeros(n)),
+    response = np.linalg.solve(1j * omega * np.eye(n) - model.jacobian(0.0, np.zeros(n), sliding=False),
                                a * (by_position + 1j * omega * by_velocity))
     return dict(zip(names, map(float, response.imag)))

@@ -17,18 +17,23 @@ def _save(fig, path):
 
 def spring_panels(table, path, title):
     """One subplot per panel of a :func:`~pvard_cosim.spring_curves.panels_table`: loading solid,
-    unloading dashed (only where friction opens a loop), one colour per curve."""
+    unloading dashed (only where friction opens a loop), one colour per curve; a panel of the
+    study's friction law shows the energy-consistent curves in black over it."""
     panels = list(dict.fromkeys(table["panel"]))
     columns = min(len(panels), 2)
     rows = math.ceil(len(panels) / columns)
     fig, axes = plt.subplots(rows, columns, figsize=(6.4 * columns, 4.4 * rows), squeeze=False)
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, panel in zip(axes.flat, panels):
         curves = table[table["panel"] == panel]
-        for colour, (label, curve) in zip(colours, curves.groupby("curve", sort=False)):
-            ax.plot(curve["deflection_mm"], curve["loading_N"], color=colour, label=label)
+        laws = set(curves["friction_law"])
+        palette = iter(plt.rcParams["axes.prop_cycle"].by_key()["color"])
+        for label, curve in curves.groupby("curve", sort=False):
+            overlay = len(laws) > 1 and curve["friction_law"].iloc[0] == 0
+            colour = "black" if overlay else next(palette)
+            width = 1.0 if overlay else 1.5
+            ax.plot(curve["deflection_mm"], curve["loading_N"], color=colour, linewidth=width, label=label)
             if (curve["loading_N"] != curve["unloading_N"]).any():
-                ax.plot(curve["deflection_mm"], curve["unloading_N"], color=colour, linestyle="--")
+                ax.plot(curve["deflection_mm"], curve["unloading_N"], color=colour, linewidth=width, linestyle="--")
         ax.set_title(panel)
         ax.set_xlabel("stack deflection [mm]")
         ax.set_ylabel("load [N]")
@@ -36,8 +41,18 @@ def spring_panels(table, path, title):
         ax.legend(fontsize="small")
     for ax in list(axes.flat)[len(panels):]:
         ax.set_visible(False)
-    fig.suptitle(f"{title}\n(solid: loading, dashed: unloading)")
+    note = "solid: loading, dashed: unloading"
+    if table["friction_law"].nunique() > 1:
+        note += "; coloured: the study's friction law, black: energy-consistent"
+    fig.suptitle(_wrapped(title, 56 * columns) + "\n" + _wrapped(f"({note})", 64 * columns), fontsize="medium")
     return _save(fig, path)
+
+
+def _wrapped(text, width):
+    """A title broken into lines that fit the figure (a long one is clipped otherwise)."""
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, width))
 
 
 def validation_errors(table, path, title):
@@ -70,10 +85,12 @@ def time_series(frame, path, title):
 
 def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=None):
     """Top-displacement amplitude against ``x``, one curve per value of ``curves`` (one panel per
-    value of ``panels``); flat-stack points marked x, lift-off points o, points that did not
-    settle to a periodic response +. With ``system`` (a name, or True to read it from the table's
-    ``system`` column) and x = rpm, each curve's natural frequencies (linearised at static
-    equilibrium) are drawn as dotted lines in its colour."""
+    value of ``panels``); flat-stack points marked x, lift-off points o, points where the bit
+    force goes tensile (the bit would bounce) v, points that did not settle to a periodic
+    response +. Unexcited points (no rotation or no rock motion: no amplitude to speak of) are
+    left out. With ``system`` (a name, or True to read it from the table's ``system`` column)
+    and x = rpm, each curve's natural frequencies (linearised at static equilibrium) are drawn
+    as dotted lines in its colour."""
     from .sweep import failed
 
     panel_values = sorted(table[panels].unique()) if panels else [None]
@@ -82,14 +99,17 @@ def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=N
         part = table if panel is None else table[table[panels] == panel]
         if "error" in part:
             part = part[~failed(part)]
+        for name in ("rpm", "amplitude"):
+            if name in part:
+                part = part[part[name] > 0]
         groups = part.groupby(curves, sort=True) if curves else [(None, part)]
         for value, rows in groups:
             rows = rows.sort_values(x)
-            label = (f"{curves} = {value:g}" if not isinstance(value, str) else value) if curves else None
-            line, = ax.plot(rows[x], rows["x_top_amplitude"] * 1e3, "-", label=label)
+            line, = ax.plot(rows[x], rows["x_top_amplitude"] * 1e3, "-", label=_value_label(curves, value))
             unsettled = ~rows["converged"].astype(bool) if "converged" in rows else None
+            bounce = rows["F_bit_min"] < 0 if "F_bit_min" in rows else None
             for marked, marker in ((rows["flat"].astype(bool), "x"), (rows["lift_off"].astype(bool), "o"),
-                                   (unsettled, "+")):
+                                   (bounce, "v"), (unsettled, "+")):
                 if marked is not None and marked.any():
                     ax.plot(rows[x][marked], rows["x_top_amplitude"][marked] * 1e3, marker,
                             color=line.get_color(), mfc="none", ms=7)
@@ -101,11 +121,25 @@ def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=N
             ax.set_xscale("log")
         ax.set_xlabel(_label(x))
         ax.set_ylabel("top displacement amplitude [mm]")
-        ax.set_title(title if panel is None else f"{title}, {panels} = {panel:g}")
+        ax.set_title(_wrapped(title if panel is None else f"{title}, {_value_label(panels, panel)}", 60))
         ax.grid(alpha=0.3)
         if curves:
-            ax.legend(fontsize="small", title="x flat, o lift-off, + unsettled\n: natural frequency")
+            ax.legend(fontsize="small", title="x flat, o lift-off, v bit bounce,\n+ unsettled, : natural frequency",
+                      title_fontsize="small")
     return _save(fig, path)
+
+
+def _value_label(name, value):
+    """A curve's or a panel's label, in the figure's units (a rock amplitude in mm, not m)."""
+    if name is None:
+        return None
+    if isinstance(value, str):
+        return value
+    if name == "amplitude":
+        return f"a = {value * 1e3:g} mm"
+    if name == "wob":
+        return f"WOB = {value / 1e3:g} kN"
+    return f"{name} = {value:g}"
 
 
 def _modal_speeds(system, rows, top):

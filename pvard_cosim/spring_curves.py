@@ -1,7 +1,9 @@
 """Load-deflection curves of disc-spring stacks, and the study's Figures 20 and 40-43.
 
 A curve is a frictionless stack or a stack with one (mu_e, mu_s) pair; with friction it has a
-loading and an unloading branch (the hysteresis loop of chapter 5).
+loading and an unloading branch (the hysteresis loop of chapter 5). The study's friction figures
+are drawn with its own friction law (eq. xxv as written), and the energy-consistent loop of
+their strongest friction is overlaid (docs/friction.md).
 """
 
 from dataclasses import dataclass
@@ -10,6 +12,7 @@ import numpy as np
 import pandas as pd
 
 from .physics import SPRINGS, DiscSpring, SpringStack
+from .physics.friction import ENERGY, STUDY
 from .physics.units import MM
 
 CURVE_POINTS = 401
@@ -36,6 +39,7 @@ def panels_table(panels):
     for panel in panels:
         for label, stack in panel.stacks:
             table = curve_table(stack)
+            table.insert(0, "friction_law", stack.friction_law)
             table.insert(0, "mu_surface", stack.mu_surface)
             table.insert(0, "mu_edge", stack.mu_edge)
             table.insert(0, "J", stack.parallel)
@@ -46,9 +50,19 @@ def panels_table(panels):
     return pd.concat(frames, ignore_index=True)
 
 
-def friction_variants(disc, series, parallel, pairs):
+def friction_variants(disc, series, parallel, pairs, law=ENERGY):
     """One stack per (mu_e, mu_s) pair, labelled by it."""
-    return tuple((f"mu_e={e:g}, mu_s={s:g}", SpringStack(disc, series, parallel, e, s)) for e, s in pairs)
+    return tuple((f"mu_e={e:g}, mu_s={s:g}", SpringStack(disc, series, parallel, e, s, friction_law=law))
+                 for e, s in pairs)
+
+
+def study_friction(disc, series, parallel, pairs):
+    """The study's curves (its friction law) and, overlaid, the energy-consistent loop of the
+    strongest friction pair (the last)."""
+    mu_e, mu_s = pairs[-1]
+    corrected = (f"energy-consistent: mu_e={mu_e:g}, mu_s={mu_s:g}",
+                 SpringStack(disc, series, parallel, mu_e, mu_s, friction_law=ENERGY))
+    return friction_variants(disc, series, parallel, pairs, STUDY) + (corrected,)
 
 
 def _mm_disc(r1, r2, t, H):
@@ -73,7 +87,7 @@ def figure_40():
     """The friction loop, t = 0.5 mm, I = 3, J = 2, several (mu_e, mu_s)."""
     disc = _mm_disc(R1_STUDY, R2_STUDY, 0.5, H_STUDY)
     pairs = ((0.0, 0.0), (0.1, 0.0), (0.1, 0.1), (0.3, 0.1), (0.3, 0.3))
-    return [Panel("I = 3, J = 2", friction_variants(disc, 3, 2, pairs))]
+    return [Panel("I = 3, J = 2", study_friction(disc, 3, 2, pairs))]
 
 
 def figure_41():
@@ -81,7 +95,7 @@ def figure_41():
     panels = []
     for ratio in (0.5, 1.0, 1.4, 2.4):
         disc = _mm_disc(R1_STUDY, R2_STUDY, H_STUDY / (1 + ratio), H_STUDY)
-        stacks = friction_variants(disc, 2, 2, ((0.0, 0.0),) + FRICTION_41)
+        stacks = study_friction(disc, 2, 2, ((0.0, 0.0),) + FRICTION_41)
         panels.append(Panel(f"h/t = {ratio:g} ({disc.spring_class})", stacks))
     return panels
 
@@ -91,7 +105,7 @@ def figure_42():
     panels = []
     for ratio in (1.4, 1.6, 2.0):
         disc = _mm_disc(R2_STUDY / ratio, R2_STUDY, 0.5, H_STUDY)
-        stacks = friction_variants(disc, 2, 2, ((0.0, 0.0),) + FRICTION_41)
+        stacks = study_friction(disc, 2, 2, ((0.0, 0.0),) + FRICTION_41)
         panels.append(Panel(f"gamma = {ratio:g}", stacks))
     return panels
 
@@ -102,7 +116,7 @@ def figure_43():
     panels = []
     for number in range(1, 5):
         disc = SPRINGS[f"LDS-{number}"]
-        stacks = friction_variants(disc, 2, 2, ((0.0, 0.0), (0.3, 0.0), (0.3, 0.3)))
+        stacks = study_friction(disc, 2, 2, ((0.0, 0.0), (0.3, 0.0), (0.3, 0.3)))
         panels.append(Panel(f"LDS spring #{number}, h/t = {disc.h_over_t:.2f} ({disc.spring_class})", stacks))
     return panels
 

@@ -184,6 +184,32 @@ def test_a_zero_mass_is_refused_at_initialisation(instance):
     assert any('"drill.lower.m" = 0 is outside the allowed range (0, inf]' in m for m in fmu.messages), fmu.messages
 
 
+@pytest.mark.parametrize("name", ["CompliantLDS", "LDSPVARDTool"])
+def test_an_lds_stack_longer_than_the_tool_is_refused_at_initialisation(name, instance):
+    # Table 6 spring #4, I = 20 x J = 2: 20 (0.035 + 2 x 0.142) in = 0.162 m > the 5 in = 0.127 m
+    fmu = instance(name)
+    fmu.fmu.setupExperiment(startTime=0.0)
+    fmu.fmu.enterInitializationMode()
+    fmu.set(spring=4)
+    with pytest.raises(FMICallException):
+        fmu.fmu.exitInitializationMode()
+    assert any("the stack of I = 20 x J = 2 springs is 0.162052 m long; the LDS tool holds 0.127 m (5 in)" in m
+               for m in fmu.messages), fmu.messages
+
+
+def test_the_component_fmus_open_the_bit_rock_contact_like_the_reference():
+    # the rigid string near its resonance pulls the bit with a bilateral formation; with
+    # contact = 1 the bit leaves the rock: co-simulated and reference agree on the motion
+    from pvard_cosim import cosimulate, reference
+
+    point = {"rpm": 10000.0, "contact": 1}
+    ref = reference.solve("RigidSDS", stop_time=0.1, parameters=point, output_interval=5e-5)
+    run = cosimulate("RigidSDS", stop_time=0.1, parameters=point, step=5e-5)
+    assert run["F_bit"].min() >= -1e-6 * run["F_bit"].max() and (run["F_bit"] <= 1e-6 * run["F_bit"].max()).any()
+    late = ref["time"] >= 0.05
+    assert np.ptp(run.loc[late, "x_top"]) == pytest.approx(np.ptp(ref.loc[late, "x_top"]), rel=0.01)
+
+
 def test_two_builds_give_identical_archives(tmp_path):
     first = build(ALL["CompliantSDS"], tmp_path / "a", cross=False).read_bytes()
     second = build(ALL["CompliantSDS"], tmp_path / "b", cross=False).read_bytes()

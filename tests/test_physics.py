@@ -9,6 +9,7 @@ from pvard_cosim.physics import (
     INCH, MM, DiscSpring, DrillString, FrictionGeometry, SpringStack, formation_stiffness, lab_damping,
     spring, top_mass, weight_on_bit, zhong_rubber,
 )
+from pvard_cosim.physics.friction import ENERGY, STUDY as STUDY_LAW
 from pvard_cosim.physics.units import G
 
 # Figures 20 and 40-42 of the study: H = 1.7, r1 = 18.08, r2 = 24.45 mm.
@@ -109,16 +110,59 @@ def test_no_surface_friction_with_a_single_disc_in_parallel():
     assert np.all(stacked > SpringStack(disc, 2, 2, mu_edge=0.2).load(delta[1:], 1))
 
 
-def test_friction_load_follows_eq_xxiii_to_xxv():
+def test_the_studys_friction_law_follows_eq_xxiii_to_xxv_as_written():
     disc, (I, J, mu_e, mu_s) = study_disc(0.5), (3, 2, 0.3, 0.1)
     g = FrictionGeometry.of(disc)
-    stack = SpringStack(disc, I, J, mu_e, mu_s)
+    stack = SpringStack(disc, I, J, mu_e, mu_s, friction_law=STUDY_LAW)
     d = 0.4 * disc.free_height
     p_m = disc.load(d)
     phi_now = g.phi * (1 - d / g.travel)  # Table 5
     delta_p = (2 * p_m * mu_e * g.edge_slip + I * (J - 1) * p_m * math.cos(phi_now) * mu_s * g.surface_slip) / g.travel
     assert stack.load(I * d, 1) == pytest.approx(J * p_m + delta_p, rel=1e-12)
     assert stack.load(I * d, -1) == pytest.approx(J * p_m - delta_p, rel=1e-12)
+
+
+def test_the_friction_loop_encloses_the_energy_the_sliding_contacts_dissipate():
+    # a quasi-static cycle to flat and back: the loop's area must equal what the contacts
+    # dissipate, counted on their own from the slips (docs/friction.md): I (J - 1) nested
+    # interfaces each pressed by P_m cos(phi') over du_s, and the two end edges pressed by J P_m
+    # over du_e. The study's eq. xxv counts the surface term I times.
+    disc, (I, J, mu_e, mu_s) = study_disc(0.5), (4, 3, 0.2, 0.3)
+    g = FrictionGeometry.of(disc)
+    d = np.linspace(0.0, disc.free_height, 4001)
+    p_m = disc.load(d)
+    surface = I * (J - 1) * mu_s * np.trapezoid(p_m * np.cos(g.phi * (1 - d / g.travel)), d) * g.surface_slip / g.travel
+    edges = 2 * mu_e * J * np.trapezoid(p_m, d) * g.edge_slip / g.travel
+    dissipated = 2 * (surface + edges)  # compressing and relaxing
+    for law, expected in ((ENERGY, dissipated), (STUDY_LAW, None)):
+        stack = SpringStack(disc, I, J, mu_e, mu_s, friction_law=law)
+        area = np.trapezoid(stack.load(I * d, 1) - stack.load(I * d, -1), I * d)
+        if expected is None:
+            assert area > 1.5 * dissipated  # the study's law dissipates more than its contacts can
+        else:
+            assert area == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize("parallel", [1, 2, 3])
+def test_the_friction_share_of_the_load_depends_on_J_not_on_I(parallel):
+    disc = spring("SDS")
+    shares = []
+    for series in (1, 5, 20, 25):
+        stack = SpringStack(disc, series, parallel, mu_edge=0.1, mu_surface=0.3)
+        d = 0.5 * stack.stroke
+        shares.append(stack.load(d, 1) / stack.load(d, 0) - 1)
+    # the edge friction is shared by the series discs: only the surface term stays
+    surface = [s - 2 * 0.1 * FrictionGeometry.of(disc).edge_slip / FrictionGeometry.of(disc).travel / series
+               for s, series in zip(shares, (1, 5, 20, 25))]
+    np.testing.assert_allclose(surface, surface[0], rtol=1e-12, atol=1e-15)
+    study = [SpringStack(disc, n, parallel, mu_surface=0.3, friction_law=STUDY_LAW) for n in (1, 20)]
+    grown = [s.load(0.5 * s.stroke, 1) / s.load(0.5 * s.stroke, 0) - 1 for s in study]
+    assert grown[1] == pytest.approx(20 * grown[0], rel=1e-12)
+
+
+def test_an_unknown_friction_law_is_refused():
+    with pytest.raises(ValueError, match=r"friction_law = 2 is not one of 0 \(energy-consistent\), 1 \(the study's"):
+        SpringStack(spring("SDS"), 20, 1, friction_law=2)
 
 
 def test_edge_and_surface_slip_of_the_figure_40_geometry():
@@ -167,7 +211,8 @@ def test_weight_on_bit_and_top_mass_from_plates():
 def test_drill_string_lumped_parameters():
     string = DrillString.sds()
     assert string.lumped_mass == pytest.approx(0.58 / 3)
-    assert string.damping == pytest.approx(2 * 0.01 * math.sqrt(string.stiffness * 0.58 / 3))
+    # the damping ratio is modal: referred to the body vibrating on the string
+    assert string.damping_on(115.0) == pytest.approx(2 * 0.01 * math.sqrt(string.stiffness * 115.0))
 
 
 def test_formation_stiffness_of_a_flat_punch():

@@ -69,6 +69,18 @@ def lowest_mode(**parameters):
     return modes("CompliantSDS", parameters)["rpm"].iloc[0]
 
 
+def test_no_plates_is_the_operating_point_that_matches_both_results_of_the_study():
+    # the study: I = 20, J = 1 "can resonate successfully at 300 rpm" and, at zeta = 0.15, its
+    # springs go flat "at amplitudes greater than 1.4 mm". With no plates: 296 rpm, and flat at
+    # resonance at 2 mm but not at 1.4 mm; with two plates it resonates at 214 rpm and is flat at 1.4 mm
+    for plates, resonance, flat_at_1_4 in ((0, 296.0, False), (2, 214.0, True)):
+        mode = lowest_mode(plates=plates)
+        assert mode == pytest.approx(resonance, abs=1.0)
+        table = sweep.run("CompliantSDS", {"amplitude": [1.4e-3, 2.0e-3]}, base={"plates": plates, "rpm": mode},
+                          progress=False)
+        assert list(table["flat"]) == [flat_at_1_4, True]
+
+
 def test_resonance_rises_with_J_and_falls_with_I_and_with_plates():
     assert lowest_mode(J=2) > lowest_mode(J=1)
     assert lowest_mode(I=25) < lowest_mode(I=20) < lowest_mode(I=15)
@@ -182,12 +194,13 @@ def test_every_example_configuration_is_a_valid_sweep(config):
         assert sweep.points_of(system, loaded["grid"], loaded["base"])  # refuses a bad name or value
 
 
-@pytest.mark.parametrize("number", [1, 2, 3, 4])
-def test_the_lds_stack_goes_flat_at_its_own_stroke_and_is_limited_by_the_tools_32_mm(number):
-    # Table 6 discs, 20 in series: #1's stack (33 mm) is longer than the tool's travel (32 mm,
-    # chapter 6), so the tool runs out of stroke first; #2-#4 go flat inside it
-    flat_at, travel = sweep.strokes_of("CompliantLDS", {"spring": number, "wob": 5e3})
-    assert flat_at == pytest.approx(20 * spring(f"LDS-{number}").free_height)
+@pytest.mark.parametrize("number, series", [(1, 20), (2, 20), (3, 20), (4, 15)])
+def test_the_lds_stack_goes_flat_at_its_own_stroke_and_is_limited_by_the_tools_32_mm(number, series):
+    # Table 6 discs, I in series (spring #4 fits the 5 in of stack space 15 high): #1's stack
+    # (33 mm) is longer than the tool's travel (32 mm, chapter 6), so the tool runs out of
+    # stroke first; #2-#4 go flat inside it
+    flat_at, travel = sweep.strokes_of("CompliantLDS", {"spring": number, "I": series, "wob": 5e3})
+    assert flat_at == pytest.approx(series * spring(f"LDS-{number}").free_height)
     assert travel == 32e-3
     assert (flat_at > travel) == (number == 1)
 

@@ -1,7 +1,7 @@
 """The two array namespaces the constitutive laws are written against.
 
 Every law in :mod:`pvard_cosim.physics` is written once, against a small namespace ``xp``
-(``where``, ``maximum``, ``cos``, ``sqrt``, ``tanh``). With :data:`NUMPY` the law evaluates
+(``where``, ``maximum``, ``cos``, ``sqrt``, ``tanh``, ``equal``). With :data:`NUMPY` the law evaluates
 arrays; with :data:`SYMPY` the same code builds the sympy expression that the equation blocks
 turn into C. One formula, two uses: the reference ODE and the FMUs cannot disagree on it.
 """
@@ -11,7 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 import sympy as sp
 
-NUMPY = SimpleNamespace(where=np.where, maximum=np.maximum, cos=np.cos, sqrt=np.sqrt, tanh=np.tanh)
+NUMPY = SimpleNamespace(where=np.where, maximum=np.maximum, cos=np.cos, sqrt=np.sqrt, tanh=np.tanh, equal=np.equal)
 
 SYMPY = SimpleNamespace(
     where=lambda condition, then, otherwise: sp.Piecewise((then, condition), (otherwise, True)),
@@ -20,4 +20,5 @@ SYMPY = SimpleNamespace(
     cos=sp.cos,
     sqrt=sp.sqrt,
     tanh=sp.tanh,
+    equal=sp.Eq,
 )

@@ -4,6 +4,17 @@ The disc section rotates about its neutral point (Almen–László's assumption)
 position the edge has slid by u_e over its support (eq. xviii) and two nested discs have slid by
 u_s over each other (eq. xx); in between both grow linearly with the deflection, over
 [0, H - t cos(phi)] (Tables 3-5).
+
+Two friction laws (``friction_law``; derivation in docs/friction.md):
+
+- ``ENERGY`` (0, the default): an energy balance over a compression d(delta) = I d(delta_bar)
+  of the whole stack. The J - 1 nested interfaces of each of the I groups dissipate
+  (J - 1) P_m cos(phi') mu_s du_s each group; the edges slide only at the stack's two ends
+  (in series, mirrored edges meet edge to edge and move together), carrying the J P_m of a
+  group. Per series disc: Delta P = P_m [2 mu_e u_e J / I + (J - 1) cos(phi') mu_s u_s] / travel.
+- ``STUDY`` (1): eq. xxi-xxv as written, Delta P = P_m [2 mu_e u_e + I (J - 1) cos(phi') mu_s u_s]
+  / travel: the whole stack's surface energy over one disc's deflection, so it grows with I
+  without bound (at I = 20, J = 2, mu_s = 0.3 a third of the load).
 """
 
 import math
@@ -40,19 +51,30 @@ class FrictionGeometry:
         return self.phi * (1 - deflection / self.travel)
 
 
-def friction_factor(deflection, series, parallel, mu_edge, mu_surface, geometry, xp=NUMPY):
-    """Delta P / P_m of eq. xxiii-xxv for one series disc at ``deflection``.
+ENERGY, STUDY = 0, 1  # the friction laws, by their number (the FMUs' Integer friction_law)
+FRICTION_LAWS = {ENERGY: "energy-consistent", STUDY: "the study's eq. xxv as written"}
 
-    With linear interpolation dU/d(delta) is the slip at the end of the travel over the travel, so
-    Delta P = P_m [2 mu_e u_e + I (J - 1) cos(phi') mu_s u_s] / (H - t cos phi).
+
+def _counts(series, parallel, law, xp):
+    """How the edge and the surface terms scale with the stacking, by law (see the module)."""
+    study = xp.equal(law, STUDY)
+    return xp.where(study, 1.0, parallel / series), xp.where(study, series, 1.0)
+
+
+def friction_factor(deflection, series, parallel, mu_edge, mu_surface, geometry, law=ENERGY, xp=NUMPY):
+    """Delta P / P_m for one series disc at ``deflection`` (eq. xxi-xxv; ``law`` ENERGY or STUDY).
+
+    With linear interpolation dU/d(delta) is the slip at the end of the travel over the travel.
     """
     g = geometry
-    surface = series * (parallel - 1) * xp.cos(g.spring_angle(deflection)) * mu_surface * g.surface_slip
-    return (2 * mu_edge * g.edge_slip + surface) / g.travel
+    edge, surfaces = _counts(series, parallel, law, xp)
+    surface = surfaces * (parallel - 1) * xp.cos(g.spring_angle(deflection)) * mu_surface * g.surface_slip
+    return (2 * mu_edge * g.edge_slip * edge + surface) / g.travel
 
 
-def friction_factor_slope(deflection, series, parallel, mu_surface, geometry):
+def friction_factor_slope(deflection, series, parallel, mu_surface, geometry, law=ENERGY):
     """d(friction_factor)/d(deflection) (numpy): only the surface term changes, through phi'."""
     g = geometry
+    _, surfaces = _counts(series, parallel, law, NUMPY)
     sin_angle = np.sin(g.spring_angle(deflection))
-    return series * (parallel - 1) * mu_surface * g.surface_slip * sin_angle * g.phi / g.travel**2
+    return surfaces * (parallel - 1) * mu_surface * g.surface_slip * sin_angle * g.phi / g.travel**2

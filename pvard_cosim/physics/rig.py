@@ -4,6 +4,7 @@
 import math
 from dataclasses import dataclass
 
+from .backend import NUMPY
 from .checks import check_count, check_positive, check_range
 from .units import G, INCH, KN
 
@@ -11,6 +12,7 @@ LOWER_BODY_MASS = 10.0  # kg: the p-VARD lower body of the compliant SDS (Table 
 SDS_RUBBERS = 3         # lab rubbers in series in the SDS tool (Table 2)
 LDS_RUBBERS = round(2.0 / 0.25)  # 2 in of 0.25 in neoprene rings in series (6.2.5)
 LDS_STROKE_LIMIT = 32e-3  # m: the axial travel the LDS tool's key slots allow (6.2.2)
+LDS_STACK_SPACE = 5.0 * INCH  # m: the length the LDS tool gives its spring stack (chapter 6)
 # The study gives no moving mass for the LDS top drive; its cylinders set the WOB whatever the
 # mass, which enters only the dynamics and the rubber law. Assumed: 200 kg.
 LDS_TOP_MASS = 200.0
@@ -35,8 +37,10 @@ class DrillString:
     """A steel pipe as one stiff spring with damping and a one-third lumped mass (eq. viii-ix).
 
     ``mass`` is the whole string's mass (Table 2: 0.58 kg for the SDS string, couplings included);
-    ``zeta`` the string's damping ratio, 0.01 for small steel pipes [37], taken on the string's
-    own lumped mass: the modal damping of the string, whatever hangs on it.
+    ``zeta`` the string's damping ratio, 0.01 for small steel pipes [37]: a modal damping ratio,
+    so it is referred to the mode the string's compliance makes, the body that vibrates on it
+    (:meth:`damping_on`). On the string's own lumped mass (0.19 kg) it would leave the top mass
+    of the rigid string at zeta = 0.0004, a peak no steel string has.
     """
 
     outer_diameter: float
@@ -73,15 +77,14 @@ class DrillString:
         """m = mass/3 (eq. ix)."""
         return self.mass / 3
 
-    @property
-    def damping(self):
-        """c = 2 zeta sqrt(k m) on the lumped mass."""
-        return damping_coefficient(self.zeta, self.stiffness, self.lumped_mass)
+    def damping_on(self, mass):
+        """c = 2 zeta sqrt(k m) [N s/m]: the ratio zeta for ``mass`` [kg] vibrating on the string."""
+        return damping_coefficient(self.zeta, self.stiffness, check_positive("mass", mass))
 
 
-def damping_coefficient(zeta, stiffness, mass):
+def damping_coefficient(zeta, stiffness, mass, xp=NUMPY):
     """c = 2 zeta sqrt(k m): the viscous damping that gives a spring-mass the ratio zeta."""
-    return 2 * zeta * math.sqrt(stiffness * mass)
+    return 2 * zeta * xp.sqrt(stiffness * mass)
 
 
 # The study gives no formation stiffness. We take the bit as a rigid flat punch of the bit's

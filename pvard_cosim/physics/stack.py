@@ -7,7 +7,7 @@ from scipy.optimize import minimize_scalar
 from .backend import NUMPY
 from .checks import check_count, check_positive, check_range
 from .disc import almen_laszlo, almen_laszlo_slope
-from .friction import FrictionGeometry, friction_factor, friction_factor_slope
+from .friction import ENERGY, FRICTION_LAWS, FrictionGeometry, friction_factor, friction_factor_slope
 from .rig import DrillString
 
 
@@ -23,10 +23,17 @@ def friction_direction(rate, xp=NUMPY):
     return xp.tanh(rate / FRICTION_RATE)
 
 
-def stack_load(delta, direction, disc, geometry, series, parallel, mu_edge, mu_surface, solid_stiffness, xp=NUMPY):
+def stack_length(disc, series, parallel):
+    """Free length [m] of I groups of J nested discs: I (h + J t) (numpy or sympy)."""
+    return series * (disc.free_height + parallel * disc.thickness)
+
+
+def stack_load(delta, direction, disc, geometry, series, parallel, mu_edge, mu_surface, solid_stiffness,
+               law=ENERGY, xp=NUMPY):
     """Load [N] of a stack compressed by ``delta`` [m] (the one formula behind every model).
 
-    ``direction`` in [-1, 1] weights the friction: +1 compressing (loading curve), -1 relaxing.
+    ``direction`` in [-1, 1] weights the friction: +1 compressing (loading curve), -1 relaxing;
+    ``law`` is the friction law (:mod:`.friction`: ENERGY, the default, or STUDY).
     A stack does not pull (delta <= 0 gives 0). Once each series disc is flat (delta/I >= h) the
     stack is as stiff as ``solid_stiffness`` beyond the flat load. Plain arithmetic and ``xp``
     only, so the same code serves numpy arrays and sympy expressions.
@@ -35,7 +42,7 @@ def stack_load(delta, direction, disc, geometry, series, parallel, mu_edge, mu_s
 
     def disc_stack(d):
         single = almen_laszlo(d, disc)
-        friction = friction_factor(d, series, parallel, mu_edge, mu_surface, geometry, xp)
+        friction = friction_factor(d, series, parallel, mu_edge, mu_surface, geometry, law, xp)
         return single * (parallel + direction * friction)
 
     compressed = xp.where(
@@ -51,14 +58,20 @@ class SpringStack:
 
     ``solid_stiffness`` [N/m] is the stiffness of the flat stack; by default the SDS drill
     string's AE/l, as in the study (a flat stack is "as stiff as the drill string").
+    ``friction_law``: ENERGY (0, the energy-consistent default) or STUDY (1, eq. xxv as written).
     """
 
-    def __init__(self, disc, series=1, parallel=1, mu_edge=0.0, mu_surface=0.0, solid_stiffness=None):
+    def __init__(self, disc, series=1, parallel=1, mu_edge=0.0, mu_surface=0.0, solid_stiffness=None,
+                 friction_law=ENERGY):
         self.disc = disc
         self.series = check_count("series (I)", series)
         self.parallel = check_count("parallel (J)", parallel)
         self.mu_edge = check_range("mu_edge", mu_edge, 0.0, 1.0)
         self.mu_surface = check_range("mu_surface", mu_surface, 0.0, 1.0)
+        if friction_law not in FRICTION_LAWS:
+            raise ValueError(f"friction_law = {friction_law!r} is not one of "
+                             + ", ".join(f"{k} ({v})" for k, v in FRICTION_LAWS.items()))
+        self.friction_law = friction_law
         if solid_stiffness is None:
             solid_stiffness = DrillString.sds().stiffness
         self.solid_stiffness = check_positive("solid_stiffness", solid_stiffness)
@@ -66,27 +79,35 @@ class SpringStack:
 
     def __repr__(self):
         return (f"SpringStack({self.disc!r}, series={self.series}, parallel={self.parallel}, "
-                f"mu_edge={self.mu_edge}, mu_surface={self.mu_surface})")
+                f"mu_edge={self.mu_edge}, mu_surface={self.mu_surface}, friction_law={self.friction_law})")
 
     @property
     def stroke(self):
         """Deflection [m] at which the stack is flat: I h."""
         return self.series * self.disc.free_height
 
+    @property
+    def length(self):
+        """Free length [m] of the stack: I groups of J nested discs, each h + J t long."""
+        return stack_length(self.disc, self.series, self.parallel)
+
     def load(self, deflection, direction=1.0):
         """Load [N] at stack ``deflection`` [m]; ``direction`` +1 compressing, -1 relaxing,
         values in between weight the friction (a regularised sign in dynamics)."""
         direction = _check_direction(direction)
         return stack_load(np.asarray(deflection, dtype=float), direction, self.disc, self.geometry,
-                          self.series, self.parallel, self.mu_edge, self.mu_surface, self.solid_stiffness)
+                          self.series, self.parallel, self.mu_edge, self.mu_surface, self.solid_stiffness,
+                          self.friction_law)
 
     def tangent_stiffness(self, deflection, direction=1.0):
         """d(load)/d(deflection) [N/m]."""
         direction = _check_direction(direction)
         delta = np.asarray(deflection, dtype=float)
         d = np.clip(delta / self.series, 0.0, self.disc.free_height)
-        friction = friction_factor(d, self.series, self.parallel, self.mu_edge, self.mu_surface, self.geometry)
-        friction_slope = friction_factor_slope(d, self.series, self.parallel, self.mu_surface, self.geometry)
+        friction = friction_factor(d, self.series, self.parallel, self.mu_edge, self.mu_surface, self.geometry,
+                                   self.friction_law)
+        friction_slope = friction_factor_slope(d, self.series, self.parallel, self.mu_surface, self.geometry,
+                                               self.friction_law)
         rising = (almen_laszlo_slope(d, self.disc) * (self.parallel + direction * friction)
                   + almen_laszlo(d, self.disc) * direction * friction_slope) / self.series
         return np.where(delta <= 0, 0.0, np.where(delta < self.stroke, rising, self.solid_stiffness))

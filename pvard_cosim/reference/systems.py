@@ -14,17 +14,19 @@ import numpy as np
 from ..physics import (SPRINGS, DrillString, SpringStack, formation_stiffness, friction_direction, lab_damping,
                        spring, weight_on_bit)
 from ..physics.checks import check_count, check_range
-from ..physics.rig import (FORMATION_DAMPING_RATIO, LDS_RUBBERS, LDS_STROKE_LIMIT, LDS_TOP_MASS, LOWER_BODY_MASS,
-                           SDS_RUBBERS, damping_coefficient)
+from ..physics.rig import (FORMATION_DAMPING_RATIO, LDS_RUBBERS, LDS_STACK_SPACE, LDS_STROKE_LIMIT, LDS_TOP_MASS,
+                           LOWER_BODY_MASS, SDS_RUBBERS, damping_coefficient)
+from ..physics.stack import stack_length
+from ..physics.units import INCH
 from ..physics.stack import FRICTION_RATE
 from ..physics.units import G
 
 DEFAULTS = {
-    "RigidSDS": {"plates": 2, "amplitude": 0.5e-3, "rpm": 200.0},
+    "RigidSDS": {"plates": 2, "amplitude": 0.5e-3, "rpm": 200.0, "contact": 0},
     "CompliantSDS": {"I": 20, "J": 1, "plates": 2, "zeta": 0.15, "amplitude": 0.5e-3, "rpm": 200.0,
-                     "mu_e": 0.0, "mu_s": 0.0},
+                     "mu_e": 0.0, "mu_s": 0.0, "friction_law": 0, "contact": 0},
     "CompliantLDS": {"spring": 3, "I": 20, "J": 2, "wob": 10e3, "zeta": 0.15, "amplitude": 0.5e-3, "rpm": 200.0,
-                     "mu_e": 0.0, "mu_s": 0.0},
+                     "mu_e": 0.0, "mu_s": 0.0, "friction_law": 0, "contact": 0},
 }
 
 
@@ -63,6 +65,34 @@ def start_of(p, bodies):
     return np.array([float(p.get(f"{body}.{kind}_start", 0.0)) for kind in ("s", "v") for body in bodies])
 
 
+class Contact:
+    """The bit on the formation: a stiff spring with parasitic damping, pressed by
+    ``static_load`` at rest; bilateral (``contact`` = 0, the study) or unilateral (1: it cannot
+    pull the bit, which then leaves the rock)."""
+
+    def __init__(self, p, static_load, bit_mass, rock):
+        contact = check_count("contact", p["contact"], low=0)
+        if contact > 1:
+            raise ValueError(f"contact = {contact} is outside the allowed range [0, 1]")
+        self.unilateral, self.rock = contact == 1, rock
+        self.k = formation_stiffness()
+        self.d = damping_coefficient(FORMATION_DAMPING_RATIO, self.k, bit_mass)
+        self.rest = static_load / self.k
+
+    def linear(self, t, x_bit, v_bit):
+        """The spring-damper's force, compression positive, as if it could pull."""
+        s_rock, v_rock = self.rock.motion(t)
+        return self.k * (self.rest + x_bit - s_rock) + self.d * (v_bit - v_rock)
+
+    def force(self, t, x_bit, v_bit):
+        force = self.linear(t, x_bit, v_bit)
+        return max(force, 0.0) if self.unilateral else force
+
+    def engaged(self, t, x_bit, v_bit):
+        """1 while the bit presses on the rock (always, for the bilateral spring), else 0."""
+        return 1.0 if not self.unilateral or self.linear(t, x_bit, v_bit) > 0 else 0.0
+
+
 def rock_of(p):
     amplitude = check_range("amplitude", p["amplitude"], 0.0)
     return Rock(amplitude, 2 * math.pi * check_range("rpm", p["rpm"], 0.0) / 60)
@@ -79,26 +109,24 @@ class Rigid:
         self.rock = rock_of(p)
         self.weight = weight_on_bit(p["plates"])
         self.m_top, string = self.weight / G, DrillString.sds()
-        self.m_bit, self.k_string, self.d_string = string.lumped_mass, string.stiffness, string.damping
-        self.k_rock = formation_stiffness()
-        self.d_rock = damping_coefficient(FORMATION_DAMPING_RATIO, self.k_rock, self.m_bit)
+        self.m_bit, self.k_string, self.d_string = string.lumped_mass, string.stiffness, string.damping_on(self.m_top)
+        self.contact = Contact(p, self.weight + self.m_bit * G, self.m_bit, self.rock)
         self.string0 = self.weight / self.k_string
-        self.rock0 = (self.weight + self.m_bit * G) / self.k_rock
-        self.events = []
+        self.events = [lambda t, y: self.contact.linear(t, y[1], y[3])] if self.contact.unilateral else []
 
     def forces(self, t, y):
         x_top, x_bit, v_top, v_bit = y
-        s_rock, v_rock = self.rock.motion(t)
         string = self.k_string * (self.string0 + x_top - x_bit) + self.d_string * (v_top - v_bit)
-        bit = self.k_rock * (self.rock0 + x_bit - s_rock) + self.d_rock * (v_bit - v_rock)
-        return string, bit
+        return string, self.contact.force(t, x_bit, v_bit)
 
     def rhs(self, t, y):
         string, bit = self.forces(t, y)
         return np.array([y[2], y[3], G - string / self.m_top, G + (string - bit) / self.m_bit])
 
-    def jacobian(self, t, y):
-        k, d, kr, dr, mt, mb = self.k_string, self.d_string, self.k_rock, self.d_rock, self.m_top, self.m_bit
+    def jacobian(self, t, y, sliding=True):
+        engaged = self.contact.engaged(t, y[1], y[3])
+        k, d, mt, mb = self.k_string, self.d_string, self.m_top, self.m_bit
+        kr, dr = engaged * self.contact.k, engaged * self.contact.d
         return np.array([[0, 0, 1, 0], [0, 0, 0, 1],
                          [-k / mt, k / mt, -d / mt, d / mt],
                          [k / mb, -(k + kr) / mb, d / mb, -(d + dr) / mb]])
@@ -107,8 +135,8 @@ class Rigid:
         return {"x_top": y[0], "F_bit": self.forces(t, y)[1], "v_top": y[2]}
 
     def rock_input(self):
-        """d rhs / d s_rock and d rhs / d v_rock: the rock acts on the bit through the formation."""
-        return np.array([0, 0, 0, self.k_rock / self.m_bit]), np.array([0, 0, 0, self.d_rock / self.m_bit])
+        """d rhs / d s_rock and d rhs / d v_rock at rest: the rock acts on the bit through the formation."""
+        return (np.array([0, 0, 0, self.contact.k / self.m_bit]), np.array([0, 0, 0, self.contact.d / self.m_bit]))
 
     @property
     def nominal(self):
@@ -124,28 +152,29 @@ class Compliant:
     def __init__(self, p, disc, top_load, top_mass, rubbers):
         self.start = start_of(p, self.bodies)
         self.rock = rock_of(p)
-        self.stack = SpringStack(disc, p["I"], p["J"], p["mu_e"], p["mu_s"])
+        self.stack = SpringStack(disc, p["I"], p["J"], p["mu_e"], p["mu_s"],
+                                 friction_law=check_count("friction_law", p["friction_law"], low=0))
         self.top_load, self.m_top, self.m_lower = top_load, top_mass, LOWER_BODY_MASS
         self.delta0 = float(self.stack.static_deflection(top_load))
         stiffness = float(self.stack.tangent_stiffness(self.delta0, 0.0))
         self.b = lab_damping(p["zeta"], stiffness, top_mass, rubbers)  # eq. xii at the static point
         string = DrillString.sds()
-        self.m_bit, self.k_string, self.d_string = string.lumped_mass, string.stiffness, string.damping
-        self.k_rock = formation_stiffness()
-        self.d_rock = damping_coefficient(FORMATION_DAMPING_RATIO, self.k_rock, self.m_bit)
+        self.m_bit, self.k_string, self.d_string = string.lumped_mass, string.stiffness, string.damping_on(self.m_lower)
+        self.contact = Contact(p, top_load + (self.m_lower + self.m_bit) * G, self.m_bit, self.rock)
         self.string0 = (top_load + self.m_lower * G) / self.k_string
-        self.rock0 = (top_load + (self.m_lower + self.m_bit) * G) / self.k_rock
         self.events = [lambda t, y: self.delta0 + y[0] - y[1],                        # stack lifts off
                        lambda t, y: self.delta0 + y[0] - y[1] - self.stack.stroke]    # stack flat
+        if self.contact.unilateral:
+            self.events.append(lambda t, y: self.contact.linear(t, y[2], y[5]))       # bit leaves the rock
 
     def forces(self, t, y):
+        """The tool's load (the stack, and the rubbers while the plates are pressed together),
+        the string's and the bit's, compression positive."""
         x_top, x_lower, x_bit, v_top, v_lower, v_bit = y
-        s_rock, v_rock = self.rock.motion(t)
         delta, rate = self.delta0 + x_top - x_lower, v_top - v_lower
-        tool = float(self.stack.load(delta, friction_direction(rate))) + self.b * rate
+        tool = float(self.stack.load(delta, friction_direction(rate))) + (self.b * rate if delta > 0 else 0.0)
         string = self.k_string * (self.string0 + x_lower - x_bit) + self.d_string * (v_lower - v_bit)
-        bit = self.k_rock * (self.rock0 + x_bit - s_rock) + self.d_rock * (v_bit - v_rock)
-        return tool, string, bit
+        return tool, string, self.contact.force(t, x_bit, v_bit)
 
     def rhs(self, t, y):
         tool, string, bit = self.forces(t, y)
@@ -155,13 +184,17 @@ class Compliant:
                          G + (tool - string) / self.m_lower,
                          G + (string - bit) / self.m_bit])
 
-    def jacobian(self, t, y):
+    def jacobian(self, t, y, sliding=True):
+        """d rhs / d y. ``sliding=False`` leaves out the friction sign's regularisation, a steep
+        viscous term at zero rate that is a numerical device, not damping: the linearisation
+        the modes are taken from (friction is a hysteresis, whose damping depends on amplitude)."""
         delta, rate = self.delta0 + y[0] - y[1], y[3] - y[4]
         direction = friction_direction(rate)
         k = float(self.stack.tangent_stiffness(delta, direction))
         friction = float(self.stack.load(delta, 1.0) - self.stack.load(delta, 0.0))  # the load's slope in direction
-        d = self.b + friction * (1 - direction**2) / FRICTION_RATE
-        ks, ds, kr, dr = self.k_string, self.d_string, self.k_rock, self.d_rock
+        d = (self.b if delta > 0 else 0.0) + (friction * (1 - direction**2) / FRICTION_RATE if sliding else 0.0)
+        engaged = self.contact.engaged(t, y[2], y[5])
+        ks, ds, kr, dr = self.k_string, self.d_string, engaged * self.contact.k, engaged * self.contact.d
         mt, ml, mb = self.m_top, self.m_lower, self.m_bit
         jac = np.zeros((6, 6))
         jac[0:3, 3:6] = np.eye(3)
@@ -177,8 +210,8 @@ class Compliant:
 
     def rock_input(self):
         """d rhs / d s_rock and d rhs / d v_rock: the rock acts on the bit through the formation."""
-        return (np.array([0, 0, 0, 0, 0, self.k_rock / self.m_bit]),
-                np.array([0, 0, 0, 0, 0, self.d_rock / self.m_bit]))
+        return (np.array([0, 0, 0, 0, 0, self.contact.k / self.m_bit]),
+                np.array([0, 0, 0, 0, 0, self.contact.d / self.m_bit]))
 
     @property
     def nominal(self):
@@ -204,4 +237,9 @@ def make(system, parameters=None):
     if number > 4:
         raise ValueError(f"spring = {number} is outside the allowed range [1, 4] (Table 6)")
     wob = check_range("wob", p["wob"], 0.0, 100e3)
-    return LDS(p, SPRINGS[f"LDS-{number}"], wob, LDS_TOP_MASS, LDS_RUBBERS)
+    disc = SPRINGS[f"LDS-{number}"]
+    length = stack_length(disc, check_count("I", p["I"]), check_count("J", p["J"]))
+    if length > LDS_STACK_SPACE:
+        raise ValueError(f"a stack of I = {p['I']} x J = {p['J']} Table 6 springs #{number} is {length / INCH:.2f} in long; "
+                         f"the LDS tool holds {LDS_STACK_SPACE / INCH:g} in (I (h + J t) <= 5 in)")
+    return LDS(p, disc, wob, LDS_TOP_MASS, LDS_RUBBERS)

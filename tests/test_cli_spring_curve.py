@@ -3,7 +3,7 @@
 import pandas as pd
 import pytest
 
-from pvard_cosim.cli import main
+from pvard_cosim.cli import STUDY_BASE, main
 from pvard_cosim.modes import modes
 from pvard_cosim.physics import spring
 
@@ -48,16 +48,18 @@ def test_study_writes_every_figure_and_a_summary(tmp_path):
     table = pd.read_csv(tmp_path / "figure33.csv")
     assert {0.0, 300.0, 600.0} <= set(table["rpm"])
     for zeta, rows in table.groupby("zeta"):
-        mode = modes("CompliantSDS", {"zeta": zeta}).iloc[0]
+        mode = modes("CompliantSDS", {**STUDY_BASE, "zeta": zeta}).iloc[0]
         band = 2 * mode["zeta"] * mode["rpm"]
         extra = rows.loc[~rows["rpm"].isin([0.0, 300.0, 600.0]), "rpm"]
         assert len(extra) and (abs(extra - mode["rpm"]) <= 3 * band + 1e-9).all()
         peak = rows.loc[rows["x_top_amplitude"].idxmax(), "rpm"]
         if rows["flat"].any():  # a flat stack is as stiff as the string: the resonance leans up
             assert peak >= mode["rpm"]
+        elif rows["lift_off"].any():  # a stack that lifts off loses its stiffness: it leans down
+            assert peak <= mode["rpm"]
         elif zeta <= 0.15:  # a resolved peak sits at the natural frequency, within a quarter bandwidth
             assert peak == pytest.approx(mode["rpm"], abs=band / 4 + 1e-9)
-    assert "214 rpm" in summary and "## Validation of a sample against the reference ODE" in summary
+    assert "296 rpm" in summary and "## Validation of a sample against the reference ODE" in summary
 
 
 def test_an_operating_map_marks_the_flat_stack_at_resonance(tmp_path):

@@ -73,7 +73,7 @@ def cmd_study(args):
     base = STUDY_BASE
     # the grid, and around each curve's natural frequency a quarter of its half-power bandwidth apart
     grid = sweep.points_of("CompliantSDS", {"zeta": list(STUDY_ZETAS), "rpm": list(range(0, 601, args.rpm_step))}, base)
-    points = sweep.with_resonances("CompliantSDS", grid, args.rpm_step)
+    points = sweep.with_resonances("CompliantSDS", grid)
     table = sweep.run_points("CompliantSDS", points, scheduler=args.scheduler, store=out / "figure33.csv")
     png = plots.sweep_figure(table, out / "figure33.png", "Figure 33: damping ratio (I = 20, J = 1, no plates, a = 0.5 mm)", "zeta",
                              system="CompliantSDS")
@@ -201,7 +201,7 @@ def cmd_sweep(args):
         store = out / (f"{name}.csv" if len(systems) == 1 else f"{name}_{system}.csv")
         points = sweep.points_of(system, config["grid"], config["base"])
         if config["resonances"]:
-            points = sweep.with_resonances(system, points, config["resonances"])
+            points = sweep.with_resonances(system, points)
         table = sweep.run_points(system, points, master=config["master"], step=config["step"], engine=args.engine,
                                  scheduler=args.scheduler, store=store)
         tables.append(table.assign(system=system))

@@ -18,6 +18,7 @@ from pvard_cosim.cli import main
 from pvard_cosim.fmu import build
 from pvard_cosim.models.fmus import ALL
 from pvard_cosim.models.systems import SDS_SPRING
+from pvard_cosim.modes import periodic_start
 from pvard_cosim.physics import LDS_SPRINGS
 from pvard_cosim.physics import DrillString, SpringStack, weight_on_bit
 from pvard_cosim.physics.units import G
@@ -75,11 +76,12 @@ def test_sds_starts_at_the_static_compression_and_stays_there(I, J, plates):
     assert result["F_bit"][-1] == pytest.approx(load + (LOWER_BODY + BIT) * G, rel=1e-9)
 
 
-@pytest.mark.parametrize("number", [1, 2, 3, 4])
-def test_lds_starts_at_the_static_compression_of_its_table_6_spring(number):
+@pytest.mark.parametrize("number, series", [(1, 20), (2, 20), (3, 20), (4, 15)])
+def test_lds_starts_at_the_static_compression_of_its_table_6_spring(number, series):
+    # spring #4 fits the 5 in of stack space 15 high in pairs
     wob = 5e3
-    result = static_run("CompliantLDS", spring=number, wob=wob)
-    expected = SpringStack(LDS_SPRINGS[number - 1], 20, 2).static_deflection(wob)
+    result = static_run("CompliantLDS", spring=number, I=series, wob=wob)
+    expected = SpringStack(LDS_SPRINGS[number - 1], series, 2).static_deflection(wob)
     assert result["delta_stack"][0] == pytest.approx(expected, rel=1e-9)
     assert np.max(np.abs(result["x_top"])) <= 1e-12
 
@@ -232,10 +234,13 @@ def test_build_check_passes_on_the_committed_fmus_and_catches_a_stale_one(tmp_pa
 def test_regularised_friction_traces_the_chapter_5_hysteresis_loop():
     """In steady vibration the stack's force-compression loop encloses the energy friction takes
     per cycle: the area of the quasi-static loop of the physics library over the same swing.
-    Without friction the loop closes (what is left is the decaying start, < 5 % here)."""
+    Without friction the loop closes (what is left of the start, on the linearised periodic
+    response, is < 5 % here)."""
+    start = periodic_start("CompliantSDS", {"rpm": 300.0})
+
     def last_cycle(mu):
         result = simulate_fmu(str(fmu_path("CompliantSDS")), stop_time=6.0, output_interval=2e-4,
-                              start_values={"mu_e": mu, "rpm": 300.0}, output=["delta_stack", "pvard.stack.f"])
+                              start_values={"mu_e": mu, "rpm": 300.0, **start}, output=["delta_stack", "pvard.stack.f"])
         cycle = result["time"] >= 6.0 - 60 / 300  # the last revolution
         return result["delta_stack"][cycle], -result["pvard.stack.f"][cycle]
 

@@ -105,14 +105,16 @@ def test_a_coupling_that_creates_energy_no_source_explains_is_refused():
     # Gauss-Seidel at 1 ms through the flat stack: the explicit exchange pumps energy into the
     # stiff contact; the run is refused instead of returning metres of motion
     with pytest.raises(Diverged, match=r"diverged between t = [\d.]+ and [\d.]+ s: the coupling's energy residual is "
-                                       r"[\d.e+]+ J \([\d.e+]+ J on the interface \w+\.flange_\w <-> \w+\.flange"):
+                                       r"[\d.e+]+ J \([\d.e+]+ J on the interface \w+\.flange_\w <-> \w+\.flange_\w\), "
+                                       r"[\d.]+ times the [\d.e+]+ J the sources exchanged"):
         cosimulate("CompliantSDS", master="gauss-seidel", step=1e-3, stop_time=3.0, parameters=FLAT)
 
 
 def test_a_blow_up_raises_with_the_time_and_the_interface():
+    # Jacobi at 2 ms through the flat stack: metres of motion, refused
     with pytest.raises(Diverged, match=r"diverged (at t = [\d.]+ s|between t = [\d.]+ and [\d.]+ s)\b.* on the "
                                        r"interface \w+\.flange_\w <-> \w+\.flange"):
-        cosimulate("CompliantSDS", master="jacobi", step=1e-3, stop_time=3.0, extrapolation="derivative")
+        cosimulate("CompliantSDS", master="jacobi", step=2e-3, stop_time=3.0, parameters=FLAT)
 
 
 def test_an_fmu_that_refuses_a_value_says_so_in_its_own_words():

@@ -4,20 +4,20 @@ the connection received together at the step ends, zero for a perfect exchange (
 residual, in absolute value); the energy carried; and its absolute value. A source's bond
 carries the energy the source puts into the system.
 
-A stretch of a run whose coupling residual exceeds ``REFUSED_SHARE`` of the energy the couplings
-carried is not physics: the exchange made up more than half of what it passed on. It is refused
+A stretch of a run whose coupling residual exceeds the energy the sources exchanged with the
+system over it (``REFUSED_SHARE`` of it) is a response no energy input can explain: it is refused
 (:class:`Diverged`). Measured on the validation cases, over one-second stretches: an explicit
-master that blows up reaches 0.6-1.0 within seconds (Gauss-Seidel at 1 ms through the flat stack,
-Jacobi at 0.4 ms on the compliant case); one that is merely inaccurate stays below 0.15
-(Gauss-Seidel at 1 ms, 5 % off); the interface-Jacobian master below 1e-5. Sweeps flag the
-inaccurate rows (:mod:`pvard_cosim.sweep.metrics`)."""
+master that blows up goes from 1.1 to 100 and beyond (Jacobi at 2 and 4 ms, Gauss-Seidel at 1 and
+2 ms through the flat stack: metres of motion); one that is merely inaccurate stays below 0.09
+(Jacobi at 1 ms, 10 % off); the interface-Jacobian master below 4e-5. Sweeps flag the inaccurate
+rows (``ENERGY_TOLERANCE``, :mod:`pvard_cosim.sweep.metrics`)."""
 
 import numpy as np
 
 from . import stepper
 from .coupled import Diverged
 
-REFUSED_SHARE = 0.5
+REFUSED_SHARE = 1.0
 # What an accurate coupling keeps its residual within, as a share of the energy it carried.
 # Calibrated on the validation cases: the explicit masters' amplitude error is 10-20 times this
 # ratio (Gauss-Seidel at 1 ms: 2.7e-3 and 4.9 %; at 0.2 ms: 4.9e-4 and 0.95 %; Jacobi at 1 ms:
@@ -57,15 +57,16 @@ class Energies:
 
     def check(self, times, rows):
         """Refuses a stretch of a run (its rows, the first one where it starts) whose coupling
-        residual exceeds REFUSED_SHARE of the energy the couplings carried."""
-        if len(rows) < 2 or not self.couplings:
+        residual exceeds REFUSED_SHARE of the energy the sources exchanged with the system."""
+        if len(rows) < 2 or not self.couplings or not self.sources:
             return
         window = lambda bond, which: rows[-1, self.column[bond] + which] - rows[0, self.column[bond] + which]
         residual = {b: window(b, RESIDUAL) for b in self.couplings}
-        total, carried = sum(residual.values()), sum(window(b, EXCHANGED) for b in self.couplings)
-        if total > REFUSED_SHARE * carried + NOISE:
+        total, exchanged = sum(residual.values()), sum(window(b, EXCHANGED) for b in self.sources)
+        if total > REFUSED_SHARE * exchanged + NOISE:
             worst = max(residual, key=residual.get)
+            share = f"{total / exchanged:.3g} times" if exchanged > 0 else "while the sources exchanged none of"
             raise Diverged(f"co-simulation diverged between t = {times[0]:.6g} and {times[-1]:.6g} s: the coupling's "
                            f"energy residual is {total:.3g} J ({residual[worst]:.3g} J on the interface {worst}), "
-                           f"{total / carried:.0%} of the {carried:.3g} J the couplings carried (more than "
-                           f"{REFUSED_SHARE:.0%} is made up, not physics)")
+                           f"{share} the {exchanged:.3g} J the sources exchanged with the system: no energy input "
+                           "explains such a response")

@@ -115,13 +115,21 @@ def resonance_speeds(system, point, spacing):
     return [float(r) for r in mode["rpm"] + band / 4 * np.arange(-12, 13) if r > 0]
 
 
-def with_resonances(system, points, spacing):
+def with_resonances(system, points):
     """``points`` and, for each distinct setting of their other parameters, the
-    :func:`resonance_speeds` that a grid of ``spacing`` [rpm] misses."""
-    settings = {key({n: v for n, v in p.items() if n != "rpm"}): {n: v for n, v in p.items() if n != "rpm"}
-                for p in points}
-    extra = [{**setting, "rpm": rpm} for setting in settings.values()
-             for rpm in resonance_speeds(system, setting, spacing)]
+    :func:`resonance_speeds` that its rpm grid misses (judged by the grid's spacing around the
+    natural frequency)."""
+    settings = {}
+    for point in points:
+        setting = {n: v for n, v in point.items() if n != "rpm"}
+        settings.setdefault(key(setting), (setting, []))[1].append(float(point.get("rpm", DEFAULTS[system]["rpm"])))
+    extra = []
+    for setting, speeds in settings.values():
+        natural = modes(system, setting)["rpm"].iloc[0]
+        speeds = np.unique(speeds)
+        below, above = speeds[speeds <= natural], speeds[speeds > natural]
+        spacing = (above[0] if len(above) else np.inf) - (below[-1] if len(below) else -np.inf)
+        extra += [{**setting, "rpm": rpm} for rpm in resonance_speeds(system, setting, spacing)]
     seen, merged = set(), []
     for point in points + extra:
         if key(point) not in seen:

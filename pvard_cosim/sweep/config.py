@@ -1,7 +1,7 @@
 """Sweep configurations in TOML (see examples/): system, optional master and step (the defaults
 meet the validation targets), [base], [grid] with lists or {start, stop, num} ranges, how to
 draw it (``curves``, optional ``panels``), and ``resonances = true`` to add, for each curve, the
-speeds that resolve its resonance where the rpm grid is too coarse."""
+speeds that resolve its resonance where the rpm grid is too coarse there."""
 
 import tomllib
 
@@ -26,14 +26,4 @@ def load(path):
     return {"system": config["system"], "grid": grid, "base": config.get("base", {}),
             "master": config.get("master", MASTER), "step": config.get("step"),
             "curves": config.get("curves"), "panels": config.get("panels"),
-            "resonances": _resonances(path, config.get("resonances", False), grid)}
-
-
-def _resonances(path, wanted, grid):
-    """The rpm spacing to resolve the resonances at (``resonances = true``: the grid's), or 0."""
-    if not wanted:
-        return 0.0
-    speeds = sorted(set(grid.get("rpm", [])))
-    if len(speeds) < 2:
-        raise ValueError(f"{path}: resonances = true needs an rpm grid of two or more speeds")
-    return float(min(np.diff(speeds)))
+            "resonances": bool(config.get("resonances", False))}

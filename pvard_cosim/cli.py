@@ -5,8 +5,11 @@ import sys
 from pathlib import Path
 
 from . import plots, spring_curves
-from .physics import DiscSpring, SpringStack, spring
+from .physics import DiscSpring, spring
+from .physics.friction import ENERGY, STUDY
 from .physics.units import LENGTH_UNITS, length
+
+FRICTION_LAW_NAMES = {"energy": ENERGY, "study": STUDY}
 
 
 def _friction_pair(text):
@@ -46,7 +49,7 @@ def cmd_spring_curve(args):
     else:
         disc = _disc_from_args(args)
         pairs = args.mu or [(0.0, 0.0)]
-        stacks = spring_curves.friction_variants(disc, args.series, args.parallel, pairs)
+        stacks = spring_curves.friction_variants(disc, args.series, args.parallel, pairs, FRICTION_LAW_NAMES[args.friction_law])
         panel = spring_curves.Panel(f"I = {args.series}, J = {args.parallel}, h/t = {disc.h_over_t:.2f}", stacks)
         table = spring_curves.panels_table([panel])
         out.mkdir(parents=True, exist_ok=True)
@@ -262,6 +265,8 @@ def build_parser():
     curve.add_argument("-J", "--parallel", type=int, default=1, help="discs in parallel (default 1)")
     curve.add_argument("--mu", type=_friction_pair, action="append", metavar="MU_E,MU_S",
                        help="edge and surface friction coefficients; repeat for several curves")
+    curve.add_argument("--friction-law", choices=sorted(FRICTION_LAW_NAMES), default="energy",
+                       help="energy-consistent (default) or the study's eq. xxv as written (docs/friction.md)")
     curve.add_argument("--out", default=".", help="output folder (default .)")
     curve.set_defaults(run=cmd_spring_curve)
 

@@ -222,7 +222,8 @@ class PVARDTool(Component):
         self.flange_a, self.flange_b = self.flange("flange_a"), self.flange("flange_b")
         stack = self.add(BellevilleStack("stack", disc, I, J, mu_e, mu_s, static_load=load, friction_law=friction_law))
         self.bind(stack.s_rel_offset, self.s_rel_offset)
-        rubber = self.add(RubberDamper("rubber", zeta, stack.k_static, mass, rubbers))
+        # the rings lie loose between the plates the discs press: they push only while the stack is compressed
+        rubber = self.add(RubberDamper("rubber", zeta, stack.k_static, mass, rubbers, engaged=stack.delta > 0))
         for part in (stack, rubber):
             self.connect(self.flange_a, part.flange_a)
             self.connect(part.flange_b, self.flange_b)

@@ -278,9 +278,11 @@ static int fail(char *msg, size_t size, double t, Failure reason) {
 int rodas4_integrate(const Rodas4Problem *p, double *h, Rodas4Stats *stats, double *t,
                      double tend, double *y, char *msg, size_t size) {
     const Work w = split_work(p);
-    /* Kinks are located to a fraction of the interval, but not below the time resolution. */
-    const double tol_event = fmax(fmax(1e-12, 1e-6 * (tend - *t)),
-                                  100.0 * DBL_EPSILON * fmax(fabs(*t), fabs(tend)));
+    /* Kinks are located to the clock's resolution, whatever the interval: a force that jumps
+       there (the rubbers' at lift-off) then acts on the wrong side for no measurable time, so
+       that runs from neighbouring states differ smoothly across it (shooting differentiates
+       them), and the result does not depend on where the communication points fall. */
+    const double tol_event = fmax(1e-15, 100.0 * DBL_EPSILON * fmax(fabs(*t), fabs(tend)));
     unsigned long attempts = 0;
 
     if (p->n == 0) {

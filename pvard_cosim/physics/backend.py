@@ -1,11 +1,15 @@
-"""The two array namespaces the constitutive laws are written against.
+"""The namespaces the constitutive laws are written against.
 
 Every law in :mod:`pvard_cosim.physics` is written once, against a small namespace ``xp``
 (``where``, ``maximum``, ``cos``, ``sqrt``, ``tanh``, ``equal``). With :data:`NUMPY` the law evaluates
 arrays; with :data:`SYMPY` the same code builds the sympy expression that the equation blocks
-turn into C. One formula, two uses: the reference ODE and the FMUs cannot disagree on it.
+turn into C; with :data:`SCALAR` it evaluates one float at a time, as an integrator calls it
+(numpy's per-call overhead is ten times the arithmetic there). One formula: the reference ODE
+and the FMUs cannot disagree on it.
 """
 
+import math
+import operator
 from types import SimpleNamespace
 
 import numpy as np
@@ -22,3 +26,6 @@ SYMPY = SimpleNamespace(
     tanh=sp.tanh,
     equal=sp.Eq,
 )
+
+SCALAR = SimpleNamespace(where=lambda condition, then, otherwise: then if condition else otherwise, maximum=max,
+                         cos=math.cos, sqrt=math.sqrt, tanh=math.tanh, equal=operator.eq)

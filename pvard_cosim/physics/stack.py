@@ -4,7 +4,7 @@ with the friction hysteresis of chapter 5 (eq. xxi-xxv)."""
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from .backend import NUMPY
+from .backend import NUMPY, SCALAR
 from .checks import check_count, check_positive, check_range
 from .disc import DiscSpring, almen_laszlo, almen_laszlo_slope
 from .friction import ENERGY, FRICTION_LAWS, FrictionGeometry, friction_factor, friction_factor_slope
@@ -101,6 +101,11 @@ class SpringStack:
         return stack_load(_check_deflection(deflection), direction, self.disc, self.geometry,
                           self.series, self.parallel, self.mu_edge, self.mu_surface, self.solid_stiffness,
                           self.friction_law)
+
+    def law(self, deflection, direction):
+        """:meth:`load` of one float, unchecked: for an integrator's right-hand side."""
+        return stack_load(deflection, direction, self.disc, self.geometry, self.series, self.parallel, self.mu_edge,
+                          self.mu_surface, self.solid_stiffness, self.friction_law, SCALAR)
 
     def tangent_stiffness(self, deflection, direction=1.0):
         """d(load)/d(deflection) [N/m]."""

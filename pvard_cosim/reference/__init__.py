@@ -13,11 +13,6 @@ RTOL = 1e-9
 ATOL = RTOL  # times each state's nominal magnitude
 
 
-# After a kink the integration restarts a moment later, so that each event function has left
-# zero and the side it is on is clear; a crossing back within that moment is not located.
-SETTLE = 1e-7  # s
-
-
 def solve(system, *, stop_time, parameters=None, output_interval=1e-3, rtol=RTOL, until=None, every=None):
     """Simulate ``system`` ("RigidSDS", "CompliantSDS", "CompliantLDS") from static equilibrium,
     or from the start state in ``parameters`` (``top.s_start``, ``drill.bit.v_start``, ...).
@@ -52,29 +47,56 @@ def solve(system, *, stop_time, parameters=None, output_interval=1e-3, rtol=RTOL
 
 
 def _integrate(system, model, stop_time, check, every, until, options, sample, rows):
-    """From the start state to ``stop_time`` or the first true ``until``, kink by kink."""
+    """From the start state to ``stop_time`` or the first true ``until``, kink by kink (:func:`integrate`)."""
     t, y, events = 0.0, model.start.copy(), 0
+    sides = model.sides_at(t, y)
     while t < stop_time:
-        crossings = []
-        for event in model.events:
-            crossing = lambda t, y, e=event: e(t, y)
-            crossing.terminal, crossing.direction = True, -(np.sign(event(t, y)) or 1.0)
-            crossings.append(crossing)
-        result = solve_ivp(model.rhs, (t, check), y, events=crossings or None, **options)
-        _check(system, result)
-        sample(t, result.t[-1], result.sol)
-        t, y = result.t[-1], result.y[:, -1]
-        if result.status == 1 and t < stop_time:  # a kink: step past it without events
-            events += 1
-            result = solve_ivp(model.rhs, (t, min(t + SETTLE, stop_time)), y, **options)
-            _check(system, result)
-            sample(t, result.t[-1], result.sol)
-            t, y = result.t[-1], result.y[:, -1]
+        t, y, sides, crossed = segment(system, model, t, min(check, stop_time), y, sides, options, sample)
+        events += crossed
         if t >= check and t < stop_time:
             if until(pd.DataFrame(rows)):
                 break
             check = min(check + every, stop_time)
     return events
+
+
+def segment(system, model, t, end, y, sides, options, sample=None):
+    """Integrate from (t, y) to ``end`` as a hybrid system: each kink of ``model`` splits the state
+    space in two sides, and the vector field of the side the state is on (``model.switch``) is
+    smooth, so that Radau never steps across a jump in a force (the rubbers' at lift-off). A
+    crossing is located (a terminal event) and the side switched there; the event watches the
+    state leave its side by more than round-off from where it starts, so a located crossing
+    that lands a hair short of the kink is not found again, and a graze that turns straight back
+    is. Returns (t, y, sides, kinks crossed)."""
+    crossed = 0
+    while t < end:
+        model.switch(sides)
+        watches = [_leaving(kink, side, t, y) for kink, side in zip(model.kinks, sides)]
+        result = solve_ivp(model.rhs, (t, end), y, events=watches or None, **options)
+        _check(system, result)
+        if sample is not None:
+            sample(t, result.t[-1], result.sol)
+        t, y = result.t[-1], result.y[:, -1]
+        if result.status == 1:
+            for k, times in enumerate(result.t_events):
+                if len(times):
+                    sides[k] = not sides[k]
+                    crossed += 1
+    return t, y, sides, crossed
+
+
+def _leaving(kink, side, t0, y0):
+    """A terminal event that fires when the state leaves ``side`` of ``kink`` (its function > 0
+    on the side ``True``), measured from a start that may lie a round-off beyond it."""
+    sign = 1.0 if side else -1.0
+    start = sign * kink.function(t0, y0)
+    offset = kink.resolution - min(start, 0.0)
+
+    def inside(t, y):
+        return sign * kink.function(t, y) + offset
+
+    inside.terminal, inside.direction = True, -1.0
+    return inside
 
 
 def _check(system, result):

@@ -8,6 +8,7 @@ deflection plus the difference of the positions at its ends. Only the constituti
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -16,10 +17,9 @@ from ..physics import (SPRINGS, DrillString, SpringStack, formation_stiffness, f
 from ..physics.checks import check_count, check_range
 from ..physics.rig import (FORMATION_DAMPING_RATIO, LDS_RUBBERS, LDS_STACK_SPACE, LDS_STROKE_LIMIT, LDS_TOP_MASS,
                            LOWER_BODY_MASS, RAMP, SDS_RUBBERS, damping_coefficient)
-from ..physics.stack import stack_length
-from ..physics.units import INCH
-from ..physics.stack import FRICTION_RATE
-from ..physics.units import G
+from ..physics.backend import SCALAR
+from ..physics.stack import FRICTION_RATE, stack_length
+from ..physics.units import G, INCH
 
 DEFAULTS = {
     "RigidSDS": {"plates": 2, "amplitude": 0.5e-3, "rpm": 200.0, "ramp": RAMP, "lobes": 1, "contact": 0},
@@ -79,6 +79,34 @@ class Rock:
         return self.amplitude * r * sine, self.amplitude * (rise * sine + r * cosine)
 
 
+@dataclass(frozen=True)
+class Kink:
+    """Where a law changes: ``function(t, y)`` > 0 on one side, < 0 on the other; ``resolution``
+    is a change of it below the round-off of what it measures (in its unit)."""
+
+    name: str
+    function: Callable
+    resolution: float
+
+
+class Hybrid:
+    """A model whose state space its ``kinks`` split: the integrator tells it which side of each
+    the state is on (:meth:`switch`), and a law that jumps there follows that side, not the
+    sign of the state (which a located crossing leaves a round-off either way)."""
+
+    kinks = ()
+    sides = None  # outside an integration: by the sign of each kink's function
+
+    def sides_at(self, t, y):
+        return [kink.function(t, y) > 0 for kink in self.kinks]
+
+    def switch(self, sides):
+        self.sides = list(sides)
+
+    def side(self, k, t, y):
+        return self.sides[k] if self.sides is not None else self.kinks[k].function(t, y) > 0
+
+
 def start_of(p, bodies):
     """The state at t = 0 from the start parameters (zero: the static equilibrium)."""
     return np.array([float(p.get(f"{body}.{kind}_start", 0.0)) for kind in ("s", "v") for body in bodies])
@@ -118,7 +146,7 @@ def rock_of(p):
     return Rock(amplitude, omega, check_range("ramp", p["ramp"], 0.0), lobes)
 
 
-class Rigid:
+class Rigid(Hybrid):
     """Top mass on the drill string, the bit (its one-third mass) on the formation (Figure 28).
     State: x_top, x_bit, v_top, v_bit."""
 
@@ -132,7 +160,9 @@ class Rigid:
         self.m_bit, self.k_string, self.d_string = string.lumped_mass, string.stiffness, string.damping_on(self.m_top)
         self.contact = Contact(p, self.weight + self.m_bit * G, self.m_bit, self.rock)
         self.string0 = self.weight / self.k_string
-        self.events = [lambda t, y: self.contact.linear(t, y[1], y[3])] if self.contact.unilateral else []
+        if self.contact.unilateral:
+            self.kinks = (Kink("bit leaves the rock", lambda t, y: self.contact.linear(t, y[1], y[3]),
+                               1e-12 * self.contact.rest * self.contact.k),)
 
     def forces(self, t, y):
         x_top, x_bit, v_top, v_bit = y
@@ -163,9 +193,10 @@ class Rigid:
         return np.array([1e-3, 1e-3, 0.1, 0.1])
 
 
-class Compliant:
+class Compliant(Hybrid):
     """Top mass - p-VARD (stack with rubber damper) - lower body - drill string - bit -
-    formation (Figure 29). State: x_top, x_lower, x_bit, v_top, v_lower, v_bit."""
+    formation (Figure 29). State: x_top, x_lower, x_bit, v_top, v_lower, v_bit. Kinks: the
+    stack lifts off (the rubbers' force drops to zero there), goes flat, the bit leaves the rock."""
 
     bodies = BODIES["CompliantSDS"]
 
@@ -182,17 +213,24 @@ class Compliant:
         self.m_bit, self.k_string, self.d_string = string.lumped_mass, string.stiffness, string.damping_on(self.m_lower)
         self.contact = Contact(p, top_load + (self.m_lower + self.m_bit) * G, self.m_bit, self.rock)
         self.string0 = (top_load + self.m_lower * G) / self.k_string
-        self.events = [lambda t, y: self.delta0 + y[0] - y[1],                        # stack lifts off
-                       lambda t, y: self.delta0 + y[0] - y[1] - self.stack.stroke]    # stack flat
+        resolution = 1e-12 * self.stack.stroke
+        kinks = [Kink("stack lifts off", lambda t, y: self.delta0 + y[0] - y[1], resolution),
+                 Kink("stack flat", lambda t, y: self.delta0 + y[0] - y[1] - self.stack.stroke, resolution)]
         if self.contact.unilateral:
-            self.events.append(lambda t, y: self.contact.linear(t, y[2], y[5]))       # bit leaves the rock
+            kinks.append(Kink("bit leaves the rock", lambda t, y: self.contact.linear(t, y[2], y[5]),
+                              1e-12 * self.contact.rest * self.contact.k))
+        self.kinks = tuple(kinks)
+
+    def pressed(self, t, y):
+        """Whether the tool's plates press on the stack, so that the rubbers between them push."""
+        return self.side(0, t, y)
 
     def forces(self, t, y):
         """The tool's load (the stack, and the rubbers while the plates are pressed together),
         the string's and the bit's, compression positive."""
         x_top, x_lower, x_bit, v_top, v_lower, v_bit = y
         delta, rate = self.delta0 + x_top - x_lower, v_top - v_lower
-        tool = float(self.stack.load(delta, friction_direction(rate))) + (self.b * rate if delta > 0 else 0.0)
+        tool = self.stack.law(delta, friction_direction(rate, SCALAR)) + (self.b * rate if self.pressed(t, y) else 0.0)
         string = self.k_string * (self.string0 + x_lower - x_bit) + self.d_string * (v_lower - v_bit)
         return tool, string, self.contact.force(t, x_bit, v_bit)
 
@@ -212,7 +250,7 @@ class Compliant:
         direction = friction_direction(rate)
         k = float(self.stack.tangent_stiffness(delta, direction))
         friction = float(self.stack.load(delta, 1.0) - self.stack.load(delta, 0.0))  # the load's slope in direction
-        d = (self.b if delta > 0 else 0.0) + (friction * (1 - direction**2) / FRICTION_RATE if sliding else 0.0)
+        d = (self.b if self.pressed(t, y) else 0.0) + (friction * (1 - direction**2) / FRICTION_RATE if sliding else 0.0)
         engaged = self.contact.engaged(t, y[2], y[5])
         ks, ds, kr, dr = self.k_string, self.d_string, engaged * self.contact.k, engaged * self.contact.d
         mt, ml, mb = self.m_top, self.m_lower, self.m_bit

@@ -31,3 +31,10 @@ def cosimulate(system, **options):
     from .master import cosimulate as run
 
     return run(system, **options)
+
+
+def frequency_response(system, **options):
+    """See :func:`pvard_cosim.orbits.frequency_response` (imported lazily: it loads fmpy)."""
+    from .orbits import frequency_response as response
+
+    return response(system, **options)

@@ -266,6 +266,45 @@ def cmd_map(args):
     print(plots.operating_map(table, out / f"{name}.png", args.system, args.x, args.y, ridge))
 
 
+def cmd_response(args):
+    """Every periodic orbit over a speed range, its stability, the folds and the jumps."""
+    from .orbits import frequency_response
+
+    parameters = dict(args.set or [])
+    out = writable_folder(args.out)
+    table = frequency_response(args.system, rpm=tuple(args.rpm), parameters=parameters, engine=args.engine)
+    name = "_".join(["response", args.system] + [f"{n}={v:g}" for n, v in args.set or []])
+    table.to_csv(out / f"{name}.csv", index=False)
+    folds = table.attrs["folds"]
+    folds.to_csv(out / f"{name}_folds.csv", index=False)
+    for direction in ("up", "down"):
+        table.attrs[direction].to_csv(out / f"{name}_{direction}.csv", index=False)
+    print(response_summary(table))
+    cost = table.attrs["cost"]
+    print(f"{len(table)} orbits ({int((~table['stable']).sum())} unstable), {cost['revolutions']} revolutions "
+          f"({cost['simulated_time']:.0f} s simulated) in {cost['wall_time']:.1f} s")
+    print(out / f"{name}.csv")
+    print(plots.response_figure(table, out / f"{name}.png",
+                                f"{args.system} {parameters or ''}: periodic orbits, {args.rpm[0]:g}-{args.rpm[1]:g} rpm"))
+
+
+def response_summary(table):
+    """The folds and the bands of speed with two stable orbits, as a terminal reads them."""
+    folds = table.attrs["folds"]
+    lines = ["folds (where the rig jumps):" if len(folds) else "no fold: one stable orbit at every speed"]
+    for _, fold in folds.iterrows():
+        lines.append(f"  {fold['kind']} at {fold['rpm']:.2f} rpm, amplitude {fold['x_top_amplitude'] * 1e3:.3f} mm")
+    for direction in ("up", "down"):
+        path = table.attrs[direction]
+        for k in path.index[path["jump"].astype(bool)]:
+            before, after = path.loc[k - 1], path.loc[k]
+            lines.append(f"  ramping {direction}: jumps between {before['rpm']:.2f} and {after['rpm']:.2f} rpm from "
+                         f"{before['x_top_amplitude'] * 1e3:.3f} to {after['x_top_amplitude'] * 1e3:.3f} mm")
+    for ended in table.attrs["ended"]:
+        lines.append(f"  continuation {ended}")
+    return "\n".join(lines)
+
+
 def _setting(text):
     """NAME=LOW:HIGH (whole numbers, both ends included) or NAME=V1,V2,...: the values to search."""
     name, sep, values = text.partition("=")
@@ -385,6 +424,17 @@ def build_parser():
     operating.add_argument("--scheduler")
     operating.add_argument("--out", default="maps")
     operating.set_defaults(run=cmd_map)
+
+    from .orbits import ENGINES as ORBIT_ENGINES
+
+    response = verbs.add_parser("response", help="every periodic orbit over a speed range: branches, stability, folds")
+    response.add_argument("system", choices=["RigidSDS", "CompliantSDS", "CompliantLDS"])
+    response.add_argument("--rpm", type=float, nargs=2, default=(200.0, 400.0), metavar=("LOW", "HIGH"))
+    response.add_argument("--set", type=_assignment, action="append", metavar="NAME=VALUE", help="a parameter")
+    response.add_argument("--engine", choices=ORBIT_ENGINES, default="fmu",
+                          help="the system FMU (default) or the reference ODE (slow: an independent check)")
+    response.add_argument("--out", default="response")
+    response.set_defaults(run=cmd_response)
 
     advice = verbs.add_parser("advise", help="the best tool settings for a speed range (p-VARD index)")
     advice.add_argument("system", choices=["CompliantSDS", "CompliantLDS"])

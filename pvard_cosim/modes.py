@@ -27,14 +27,18 @@ def periodic_start(system, parameters=None):
     """The state at t = 0 of the linearised system's periodic response to the rock's motion
     a sin(omega t), as start parameters (``top.s_start``, ``top.v_start``, ...): a run started
     there begins on the periodic orbit, up to the nonlinearity. Zero without excitation."""
+    return dict(zip(start_names(system), map(float, linear_response(system, parameters).imag)))
+
+
+def linear_response(system, parameters=None):
+    """The complex amplitudes of the state (positions, then velocities) in the linearised
+    system's periodic response to the rock, a sin(omega t) = Im(a e^{i omega t})."""
     model = make(system, parameters)
     n = len(model.nominal)
     omega, a = model.rock.omega, model.rock.amplitude
-    names = start_names(system)
     if omega == 0 or a == 0:
-        return dict.fromkeys(names, 0.0)
+        return np.zeros(n, dtype=complex)
     by_position, by_velocity = model.rock_input()
     # y' = A y + b_s s_rock + b_v v_rock with s_rock = Im(a e^{i omega t}), v_rock = Im(i omega a e^{i omega t})
-    response = np.linalg.solve(1j * omega * np.eye(n) - model.jacobian(0.0, np.zeros(n), sliding=False),
-                               a * (by_position + 1j * omega * by_velocity))
-    return dict(zip(names, map(float, response.imag)))
+    return np.linalg.solve(1j * omega * np.eye(n) - model.jacobian(0.0, np.zeros(n), sliding=False),
+                           a * (by_position + 1j * omega * by_velocity))

@@ -4,6 +4,7 @@ import math
 import textwrap
 
 import matplotlib
+import pandas as pd
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -112,6 +113,13 @@ def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=N
                 if marked is not None and marked.any():
                     ax.plot(rows[x][marked], rows["x_top_amplitude"][marked] * 1e3, marker,
                             color=line.get_color(), mfc="none", ms=7)
+            if "bistable" in rows:  # never one answer where there are two: the other orbit beside it
+                two = rows["bistable"].fillna(False).astype(bool)
+                for _, row in rows[two].iterrows():
+                    ax.plot([row[x]] * 2, [row["x_top_amplitude"] * 1e3, row["other_amplitude"] * 1e3], ":",
+                            color=line.get_color(), lw=0.8)
+                ax.plot(rows[x][two], rows["other_amplitude"][two] * 1e3, "D", color=line.get_color(), mfc="none",
+                        ms=5)
             if system and x == "rpm":
                 name = rows["system"].iloc[0] if system is True else system
                 for speed in _modal_speeds(name, rows, rows[x].max()):
@@ -123,8 +131,8 @@ def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=N
         ax.set_title(_wrapped(title if panel is None else f"{title}, {_value_label(panels, panel)}", 60))
         ax.grid(alpha=0.3)
         if curves:
-            ax.legend(fontsize="small", title="x flat, o lift-off, v bit bounce,\n+ unsettled, : natural frequency",
-                      title_fontsize="small")
+            ax.legend(fontsize="small", title="x flat, o lift-off, v bit bounce, + unsettled,\n: natural frequency, "
+                      "D the other stable orbit\n(two coexist: the rig's history picks)", title_fontsize="small")
     return _save(fig, path)
 
 
@@ -162,7 +170,8 @@ def _label(name):
 
 
 def operating_map(table, path, system, x, y, ridge=None):
-    """Each point coloured by what happens there, worst first: a failed run, flat stack, beyond the
+    """Each point coloured by what happens there, worst first: a failed run, two stable orbits
+    (which one the rig shows depends on its history), flat stack, beyond the
     tool's travel, bit bounce (negative bit force), stack lift-off, a limited fatigue life (below
     the standard's 2e6-cycle long-life line), or none of these. ``ridge``: (x, y) pairs of the
     natural frequency, drawn as a line."""
@@ -172,12 +181,14 @@ def operating_map(table, path, system, x, y, ridge=None):
 
     # the SDS tool's travel is its stack's stroke: beyond it the stack is flat; the LDS tool's
     # 32 mm is shorter than a stack of spring #1 (33 mm), which runs out of travel first
-    classes = [("failed run", lambda r: r["failed"]), ("stack flat", lambda r: bool(r["flat"])),
+    classes = [("failed run", lambda r: r["failed"]),
+               ("bistable (two stable orbits)", lambda r: "bistable" in r and _known_true(r["bistable"])),
+               ("stack flat", lambda r: bool(r["flat"])),
                ("over stroke", lambda r: r["stroke_used"] > 1), ("bit bounce", lambda r: r["F_bit_min"] < 0),
                ("stack lift-off", lambda r: bool(r["lift_off"])),
                ("fatigue-limited", lambda r: "long_life" in r and not bool(r["long_life"]) and r["stress_range"] > 0),
                ("safe", lambda r: True)]
-    colours = ["tab:gray", "tab:orange", "tab:red", "tab:purple", "tab:blue", "tab:brown", "tab:green"]
+    colours = ["tab:gray", "black", "tab:orange", "tab:red", "tab:purple", "tab:blue", "tab:brown", "tab:green"]
     table = table.assign(failed=failed(table))
     labels = np.array([next(k for k, (_, test) in enumerate(classes) if test(row)) for _, row in table.iterrows()])
     fig, ax = plt.subplots(figsize=(7, 5))
@@ -192,6 +203,11 @@ def operating_map(table, path, system, x, y, ridge=None):
     ax.set_title(f"{system}: operating map")
     ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.0, 1.0))
     return _save(fig, path)
+
+
+def _known_true(value):
+    """True for a flag that is set; False for unset or unknown (NA: the judgement failed)."""
+    return not pd.isna(value) and bool(value)
 
 
 def advice_figure(table, path, names, title, top=5):
@@ -214,4 +230,41 @@ def advice_figure(table, path, names, title, top=5):
     ax.set_ylabel("p-VARD index (dynamic / static WOB)")
     ax.set_title(_wrapped(title, 70))
     ax.legend(fontsize="small")
+    return _save(fig, path)
+
+
+def response_figure(table, path, title):
+    """A :func:`~pvard_cosim.orbits.frequency_response`: the top-displacement amplitude of every
+    orbit against rotary speed, stable branches solid, unstable dashed, folds marked (triangles),
+    and the jumps of a rig ramping its speed up (red) and down (blue) as arrows; lift-off (o) and
+    flat (x) orbits marked."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    for segment in table.attrs["segments"]:
+        stable = segment["stable"]
+        ax.plot(segment["rpm"], [a * 1e3 for a in segment["x_top_amplitude"]], "-" if stable else "--",
+                color="black", lw=1.6 if stable else 1.0)
+    for flag, marker in (("lift_off", "o"), ("flat", "x")):
+        marked = table[table[flag].astype(bool)]
+        ax.plot(marked["rpm"], marked["x_top_amplitude"] * 1e3, marker, color="gray", mfc="none", ms=4, lw=0)
+    folds = table.attrs.get("folds")
+    if folds is not None and len(folds):
+        ax.plot(folds["rpm"], folds["x_top_amplitude"] * 1e3, "^", color="tab:orange", ms=8, lw=0, label="fold")
+    for name, colour in (("up", "tab:red"), ("down", "tab:blue")):
+        rows = table.attrs.get(name)
+        if rows is None or rows.empty:
+            continue
+        for k in rows.index[rows["jump"].astype(bool)]:
+            before, after = rows.loc[k - 1], rows.loc[k]
+            if math.isfinite(after["x_top_amplitude"]):
+                ax.annotate("", xy=(after["rpm"], after["x_top_amplitude"] * 1e3),
+                            xytext=(before["rpm"], before["x_top_amplitude"] * 1e3),
+                            arrowprops=dict(arrowstyle="-|>", color=colour, lw=1.5))
+        ax.plot([], [], color=colour, label=f"rig ramping {name}: jump")
+    ax.plot([], [], "-", color="black", label="stable")
+    ax.plot([], [], "--", color="black", lw=1.0, label="unstable")
+    ax.set_xlabel(_label("rpm"))
+    ax.set_ylabel("top displacement amplitude [mm]")
+    ax.set_title(_wrapped(title, 70))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small", title="o lift-off, x flat", title_fontsize="small")
     return _save(fig, path)

@@ -79,10 +79,8 @@ def steady_state(frame, rpm, amplitude, flat_at, travel, persist=1.0):
     carried (NaN for a run without coupling). ``problem`` says why a row is not to be trusted,
     or is empty. ``rpm``: the excitation's cycles per minute (the rotary speed times the rock's
     lobes): a "revolution" here is one cycle of the excitation."""
-    x, delta, force = (frame[c].to_numpy() for c in ("x_top", "delta_stack", "F_bit"))
-    time = frame["time"].to_numpy()
     if rpm <= 0 or amplitude == 0:
-        period, window, settled = None, [np.arange(len(x))], 0.0
+        period, window, settled = None, [np.arange(len(frame))], 0.0
     else:
         period = 60.0 / rpm
         revolutions = cycles(frame, period)
@@ -90,6 +88,17 @@ def steady_state(frame, rpm, amplitude, flat_at, travel, persist=1.0):
             raise ValueError(f"the run covers {len(revolutions)} revolutions; at least {CYCLES_SETTLED + 1} are needed")
         settled = settled_time(frame, period, persist)
         window = revolutions[-1:] if not math.isnan(settled) else revolutions[len(revolutions) // 2:]
+    metrics = window_metrics(frame, window, rpm, amplitude, flat_at, travel)
+    metrics.update(settled_time=settled, converged=bool(not math.isnan(settled)))
+    metrics["problem"] = _problem(metrics, flat_at, travel)
+    return metrics
+
+
+def window_metrics(frame, window, rpm, amplitude, flat_at, travel):
+    """The metrics of the revolutions ``window`` (index arrays of ``frame``): the amplitude is
+    the largest half swing of x_top over them, the others the extremes and means over all."""
+    x, delta, force = (frame[c].to_numpy() for c in ("x_top", "delta_stack", "F_bit"))
+    time = frame["time"].to_numpy()
     steady = np.unique(np.concatenate(window))
     metrics = {
         "x_top_amplitude": float(max(np.ptp(x[r]) for r in window) / 2),
@@ -97,11 +106,9 @@ def steady_state(frame, rpm, amplitude, flat_at, travel, persist=1.0):
         "F_bit_min": float(np.min(force[steady])), "F_bit_mean": time_mean(force[steady], time[steady]),
         "F_bit_max": float(np.max(force[steady])),
         "stroke_used": float(np.max(delta[steady]) / travel),
-        "settled_time": settled, "converged": bool(not math.isnan(settled)),
         "flat": bool(np.max(delta[steady]) >= flat_at), "lift_off": bool(np.min(delta[steady]) <= 0.0),
     }
     metrics["energy_dissipated_per_cycle"], metrics["energy_error"] = _energies(frame, window, rpm, amplitude)
-    metrics["problem"] = _problem(metrics, flat_at, travel)
     return metrics
 
 

@@ -216,3 +216,34 @@ def test_a_parquet_store_resumes_only_the_missing_points(tmp_path):
     resumed = sweep.run("CompliantSDS", grid, store=store, progress=False)
     assert parts[0].stat().st_mtime_ns == kept and len(list(store.glob("*.parquet"))) == 2
     pd.testing.assert_frame_equal(resumed[["rpm"] + METRICS], first[["rpm"] + METRICS], rtol=1e-12)
+
+
+FIGURE_33_LIGHTEST = {"I": 20, "J": 1, "plates": 0, "zeta": 0.05, "amplitude": 0.5e-3}
+
+
+def test_a_sweep_row_inside_a_folded_band_says_another_stable_orbit_coexists(tmp_path, monkeypatch):
+    # Figure 33's lightest curve folds between ~256 and ~283 rpm (tests/test_orbits.py finds the
+    # same kind of band on Figure 34): a run from the linearised start lands on the lower orbit
+    store = tmp_path / "figure33.csv"
+    table = sweep.run("CompliantSDS", {"rpm": [240.0, 266.0, 290.0]}, base=FIGURE_33_LIGHTEST, store=store,
+                      progress=False)
+    rows = table.set_index("rpm")
+    assert not rows.loc[240.0, "bistable"] and not rows.loc[290.0, "bistable"]
+    assert rows.loc[266.0, "bistable"]
+    lower, upper = rows.loc[266.0, "x_top_amplitude"], rows.loc[266.0, "other_amplitude"]
+    assert upper > 3 * lower  # the upper orbit lifts the stack off; the run's does not
+    assert not rows.loc[266.0, "lift_off"]
+    (followed,) = table.attrs["bistable"].values()
+    assert sorted(f["kind"] for f in followed["folds"]) == ["fold", "fold"]
+    # resumed, the setting is not followed again: its orbits are kept beside the store
+    assert store.with_name(store.name + ".orbits.json").exists()
+    monkeypatch.setattr(sweep, "_execute", lambda scheduler, function, calls: iter(()) if not calls else 1 / 0)
+    again = sweep.run("CompliantSDS", {"rpm": [240.0, 266.0, 290.0]}, base=FIGURE_33_LIGHTEST, store=store,
+                      progress=False)
+    pd.testing.assert_series_equal(again["other_amplitude"], table["other_amplitude"])
+
+
+def test_a_setting_whose_response_cannot_reach_a_kink_is_not_followed():
+    table = sweep.run("CompliantSDS", {"rpm": [250.0, 296.0]}, base={**FIGURE_33_LIGHTEST, "zeta": 1.0},
+                      progress=False)
+    assert not table["bistable"].any() and table.attrs["bistable"] == {}

@@ -10,6 +10,7 @@ import math
 import multiprocessing.util
 import os
 import sys
+from pathlib import Path
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 
@@ -181,17 +182,19 @@ def strokes_of(system, parameters):
 
 
 def run(system, grid, *, base=None, master=MASTER, step=None, engine="cosimulation", start="periodic",
-        scheduler=None, store=None, progress=True):
+        scheduler=None, store=None, progress=True, bistable=True):
     """A DataFrame with one row per grid point: the grid columns and the metrics of
     :func:`~pvard_cosim.sweep.metrics.steady_state`. ``engine``: "cosimulation" (the component
     FMUs, by ``master`` at ``step``: defaults that meet the validation targets), "fmu" (the
-    system FMU) or "reference" (the reference ODE); ``start``: "periodic" or "rest"."""
+    system FMU) or "reference" (the reference ODE); ``start``: "periodic" or "rest". With
+    ``bistable`` (the default) each row also says whether another stable orbit coexists at its
+    point, and that orbit's amplitude (:mod:`.bistable`)."""
     return run_points(system, points_of(system, grid, base), master=master, step=step, engine=engine, start=start,
-                      scheduler=scheduler, store=store, progress=progress)
+                      scheduler=scheduler, store=store, progress=progress, bistable=bistable)
 
 
 def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation", start="periodic", scheduler=None,
-               store=None, progress=True):
+               store=None, progress=True, bistable=True):
     """As :func:`run`, for a list of points (each a dict of parameter values) instead of a grid."""
     from ..master.algorithms import master_class
 
@@ -235,6 +238,10 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
         where = f" (the {len(rows)} finished are in {store}: a rerun computes only the missing)" if results else ""
         raise RuntimeError(f"{len(lost)} of {len(todo)} points were not run: their worker process died "
                            f"({type(why).__name__}: {why}; first at {point}){where}")
+    if bistable and not table.empty:
+        from .bistable import judge
+
+        table = judge(system, table, names, scheduler, Path(store) if store else None, progress)
     return table
 
 

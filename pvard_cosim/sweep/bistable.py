@@ -1,0 +1,172 @@
+"""Is a sweep row the answer, or one of two? A row's run lands on one periodic orbit; where the
+response folds, another stable orbit coexists at the same point and the rig's history picks
+which one it shows. Each setting of a sweep (its parameters but the speed) whose response can
+reach a kink is followed in speed by continuation on the system FMU
+(:func:`pvard_cosim.orbits.frequency_response`), and every row of it learns the stable orbits at
+its speed: ``bistable`` when there are two (or when the row's own orbit is not the one the
+branch holds there), and ``other_amplitude``, the amplitude of the other.
+
+Which settings are followed: a fold needs a kink (the stack lifting off or going flat, the bit
+leaving the rock with the unilateral contact) on the branch; the branch is the linear response
+until it touches one. So a setting is followed when one of its rows touches a kink, or when its
+linearised response at the natural frequency comes within ``REACH`` of one; the others have one
+orbit at every speed (a smooth, mildly nonlinear spring: no fold was found on any of the study's
+curves without a kink). The continuation covers ``WINDOW`` times the natural frequency and every
+row that touched a kink; a row outside it is far from resonance, where the rock leads the tool
+quasi-statically (below) or the tool isolates it (above), and keeps a single orbit.
+"""
+
+import json
+import math
+
+import pandas as pd
+
+from ..modes import linear_response, modes
+from ..reference.systems import make
+from .store import key
+
+WINDOW = (0.6, 1.6)  # of the natural frequency: the continuation's speeds
+REACH = 0.8          # the linear response's swing, of the way to a kink, that may fold
+DIFFERENT = 0.1      # a row whose amplitude is this far from every stable orbit found is a third
+
+
+def settings_of(table, names):
+    """{setting key: (setting, row indices)} of a sweep table: rows that differ only in rpm
+    (``names``: the sweep's parameters)."""
+    found = {}
+    for index, row in table.iterrows():
+        setting = {n: _plain(row[n]) for n in names if n != "rpm"}
+        found.setdefault(key(setting), (setting, []))[1].append(index)
+    return found
+
+
+def _plain(value):
+    return value.item() if hasattr(value, "item") else value
+
+
+def may_fold(system, setting, rows):
+    """Whether the setting's response can reach a kink: a row touched one, or the linearised
+    response at the natural frequency comes within ``REACH`` of one."""
+    if any(_touches(system, setting, row) for _, row in rows.iterrows()):
+        return True
+    rpm = float(modes(system, setting)["rpm"].iloc[0])
+    model = make(system, {**setting, "rpm": rpm})
+    if not hasattr(model, "stack"):
+        return False
+    response = linear_response(system, {**setting, "rpm": rpm})
+    swing = float(abs(response[0] - response[1]))  # of the stack's compression: top minus lower body
+    return swing >= REACH * min(model.delta0, model.stack.stroke - model.delta0)
+
+
+def _touches(system, setting, row):
+    touched = bool(row.get("lift_off", False)) or bool(row.get("flat", False))
+    return touched or (int(setting.get("contact", 0)) == 1 and row.get("F_bit_min", 1.0) <= 0)
+
+
+def window_of(system, setting, rows):
+    """The speeds to follow: ``WINDOW`` of the natural frequency, widened to every row that
+    touched a kink."""
+    natural = float(modes(system, setting)["rpm"].iloc[0])
+    low, high = WINDOW[0] * natural, WINDOW[1] * natural
+    touching = [float(r["rpm"]) for _, r in rows.iterrows() if _touches(system, setting, r) and r["rpm"] > 0]
+    if touching:
+        low, high = min(low, 0.8 * min(touching)), max(high, 1.25 * max(touching))
+    return low, high
+
+
+def analyse(system, setting, speeds, window):
+    """The stable orbits' amplitudes at each of ``speeds`` (a list per speed) and the folds, from
+    the continuation over ``window``; run in a sweep worker. A continuation that fails says why
+    in ``error`` (its rows then keep an unknown ``bistable``)."""
+    from ..orbits import frequency_response
+    from ..orbits.response import stable_amplitudes
+
+    try:
+        response = frequency_response(system, rpm=window, parameters=setting)
+    except Exception as failure:  # the sweep's rows stand; only this judgement is missing
+        return {"stable": {}, "folds": [], "error": f"{type(failure).__name__}: {failure}"}
+    return {"stable": {float(r): stable_amplitudes(response, r) for r in speeds},
+            "folds": response.attrs["folds"].to_dict("records"), "ended": response.attrs["ended"],
+            "simulated_time": float(response.attrs["cost"]["simulated_time"]), "error": ""}
+
+
+def judge(system, table, names, scheduler=None, store=None, progress=False):
+    """``table`` (a sweep's rows) with ``bistable`` (True, False, or NA where the continuation
+    failed) and ``other_amplitude``; ``attrs["bistable"]``: per setting followed, its folds."""
+    from . import _execute
+
+    settings = settings_of(table, names)
+    curves = Curves(store)
+    calls, single = [], {}
+    for token, (setting, indices) in settings.items():
+        rows = table.loc[indices]
+        speeds = sorted(float(r) for r in rows["rpm"] if r > 0)
+        known = curves.results.get(token)
+        if not speeds or (known and not known.get("error") and set(speeds) <= set(known["stable"])):
+            continue
+        if may_fold(system, setting, rows):
+            calls.append((system, setting, speeds, window_of(system, setting, rows)))
+        else:
+            single[token] = {"stable": {}, "folds": [], "error": "", "followed": False}
+    if calls and progress:
+        import sys
+
+        print(f"sweep: following {len(calls)} setting(s) in speed for coexisting orbits (continuation on the "
+              "system FMU)", file=sys.stderr)
+    for call, result in _execute(scheduler, analyse, calls):
+        if isinstance(result, BaseException):
+            result = {"stable": {}, "folds": [], "error": f"the worker died: {result}"}
+        curves.add(key(call[1]), {**result, "window": list(call[3])})
+    return mark(table, {**curves.results, **single}, settings)
+
+
+def mark(table, results, settings):
+    """``bistable`` and ``other_amplitude`` for every row of ``table`` from the analyses."""
+    table = table.copy()
+    table["bistable"] = pd.array([False] * len(table), dtype="boolean")
+    table["other_amplitude"] = math.nan
+    followed = {}
+    for token, (setting, indices) in settings.items():
+        found = results.get(token)
+        if found is None:
+            continue
+        if found.get("error"):
+            table.loc[indices, "bistable"] = pd.NA
+        if found.get("followed", True):
+            followed[token] = {"setting": setting, "folds": found.get("folds", []), "error": found.get("error", ""),
+                               "window": found.get("window")}
+        for index in indices:
+            rpm, amplitude = float(table.at[index, "rpm"]), float(table.at[index, "x_top_amplitude"])
+            stable = found["stable"].get(rpm)
+            if stable is None or not math.isfinite(amplitude):
+                continue
+            others = [a for a in stable if abs(a - amplitude) > DIFFERENT * max(a, amplitude)]
+            if others and (len(stable) >= 2 or len(others) == len(stable)):
+                table.at[index, "bistable"] = True
+                table.at[index, "other_amplitude"] = max(others, key=lambda a: abs(a - amplitude))
+    table.attrs["bistable"] = followed
+    return table
+
+
+class Curves:
+    """The analyses of a sweep's settings, kept beside its store (``<store>.orbits.json``) so that
+    a resumed sweep does not follow a setting again."""
+
+    def __init__(self, store_path):
+        self.path = None if store_path is None else store_path.with_name(store_path.name + ".orbits.json")
+        self.results = {}
+        if self.path is not None and self.path.exists():
+            try:
+                self.results = {k: _revive(v) for k, v in json.loads(self.path.read_text()).items()}
+            except (OSError, ValueError):
+                self.results = {}
+
+    def add(self, token, result):
+        self.results[token] = result
+        if self.path is not None:
+            self.path.write_text(json.dumps(self.results, default=float))
+
+
+def _revive(result):
+    result["stable"] = {float(r): list(v) for r, v in result["stable"].items()}
+    return result

@@ -321,30 +321,35 @@ def _setting(text):
 
 
 def cmd_advise(args):
-    """The best tool settings for a speed range, ranked by the p-VARD index."""
+    """The best tool settings for a speed range or a rig's speeds, judged at the rig's tolerances."""
     from .advise import DEFINITION, SETTINGS, advise
 
     out = writable_folder(args.out)
     settings = dict(args.setting or [])
-    table = advise(args.system, rpm=tuple(args.rpm), hours=args.hours, amplitude=args.amplitude, settings=settings,
+    table = advise(args.system, rpm=tuple(args.rpm), speeds=args.speeds, hours=args.hours, amplitude=args.amplitude,
+                   settings=settings, mu=args.mu, rpm_tolerance=args.rpm_tolerance,
+                   zeta_tolerance=args.zeta_tolerance, amplitude_tolerance=args.amplitude_tolerance,
                    scheduler=args.scheduler, progress=True)
     names = list({**SETTINGS[args.system], **settings})
     counts = table.attrs
+    where = (f"the rig's speeds {', '.join(f'{v:g}' for v in args.speeds)} rpm" if args.speeds
+             else f"{args.rpm[0]:g}-{args.rpm[1]:g} rpm")
     print(f"{counts['settings']} settings: {counts['infeasible']} infeasible (the stack cannot carry the weight or "
-          f"does not fit), {counts['pruned']} pruned by the linearisation (resonance far from "
-          f"{args.rpm[0]:g}-{args.rpm[1]:g} rpm), {counts['evaluated']} points co-simulated")
+          f"does not fit), {counts['pruned']} pruned by the linearisation (resonance far from {where}), "
+          f"{counts['evaluated']} points co-simulated, {counts['judged']} judged at the rig's tolerances "
+          f"(rpm +-{args.rpm_tolerance:.0%}, zeta +-{args.zeta_tolerance:.0%}, "
+          f"amplitude +-{args.amplitude_tolerance:.0%}; friction mu_e = {args.mu[0]:g}, mu_s = {args.mu[1]:g})")
     print(DEFINITION)
     best = table.drop_duplicates(names).head(args.top).copy()
     best["life"] = [f">= {h:.4g} h (long life)" if long else f"{h:.4g} h" for h, long in
                     zip(best["hours_to_failure"], best["long_life"].astype(bool))]
-    columns = names + ["rpm", "index", "life", "margin", "flat_margin", "lift_off_margin", "bit_contact_margin",
-                       "stroke_margin", "fatigue_margin"]
-    print(best[columns].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    columns = names + ["rpm", "index", "worst_index", "worst_margin", "life", "worst_case"]
+    print(best[columns].to_string(index=False, float_format=lambda v: f"{v:.4g}", max_colwidth=90))
     csv = out / f"advice_{args.system}.csv"
     table.to_csv(csv, index=False)
     print(csv)
     print(plots.advice_figure(table, out / f"advice_{args.system}.png", names,
-                              f"{args.system}: p-VARD index of the best settings, {args.rpm[0]:g}-{args.rpm[1]:g} rpm, "
+                              f"{args.system}: p-VARD index of the best settings, {where}, "
                               f"a = {args.amplitude * 1e3:g} mm, {args.hours:g} h required"))
 
 
@@ -438,7 +443,16 @@ def build_parser():
 
     advice = verbs.add_parser("advise", help="the best tool settings for a speed range (p-VARD index)")
     advice.add_argument("system", choices=["CompliantSDS", "CompliantLDS"])
-    advice.add_argument("--rpm", type=float, nargs=2, default=(250.0, 350.0), metavar=("LOW", "HIGH"))
+    advice.add_argument("--rpm", type=float, nargs=2, default=(250.0, 350.0), metavar=("LOW", "HIGH"),
+                        help="the speed range to search (default 250 350)")
+    advice.add_argument("--speeds", type=float, nargs="+", metavar="RPM",
+                        help="a rig with fixed speeds instead of a range (the SDS: 300 600)")
+    advice.add_argument("--rpm-tolerance", type=float, default=0.03, help="the drive's speed regulation (default 0.03)")
+    advice.add_argument("--zeta-tolerance", type=float, default=0.2, help="spread of the rubbers' damping (default 0.2)")
+    advice.add_argument("--amplitude-tolerance", type=float, default=0.2,
+                        help="spread of the rock's amplitude (default 0.2)")
+    advice.add_argument("--mu", type=_friction_pair, default=(0.1, 0.1), metavar="MU_E,MU_S",
+                        help="the stack's edge and surface friction (default 0.1,0.1: lubricated steel)")
     advice.add_argument("--hours", type=float, default=100.0, help="fatigue life required (default 100 h)")
     advice.add_argument("--amplitude", type=float, default=0.5e-3, help="rock amplitude [m] (default 0.5e-3)")
     advice.add_argument("--setting", type=_setting, action="append", metavar="NAME=LOW:HIGH|V1,V2",

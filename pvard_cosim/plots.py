@@ -213,7 +213,8 @@ def _known_true(value):
 def advice_figure(table, path, names, title, top=5):
     """The p-VARD index over rotary speed for the ``top`` best settings of an
     :func:`~pvard_cosim.advise.advise` table (one curve per setting of ``names``); points where
-    a constraint fails (index 0) are marked x."""
+    a constraint fails (index 0) are marked x; the worst case over the rig's tolerances, where a
+    point was judged, as a filled square with the speed tolerance as its bar."""
     fig, ax = plt.subplots(figsize=(7.5, 4.6))
     best = table.drop_duplicates(names).head(top)
     for _, setting in best.iterrows():
@@ -226,6 +227,13 @@ def advice_figure(table, path, names, title, top=5):
         zero = rows["index"] == 0
         if zero.any():
             ax.plot(rows["rpm"][zero], rows["index"][zero], "x", color=line.get_color(), ms=7)
+        judged = rows[rows["worst_index"].notna()] if "worst_index" in rows else rows.iloc[:0]
+        if len(judged):
+            spread = table.attrs.get("tolerances", {}).get("rpm", 0.0) * judged["rpm"]
+            ax.errorbar(judged["rpm"], judged["worst_index"], xerr=spread, fmt="s", color=line.get_color(), ms=6,
+                        capsize=3)
+    if "worst_index" in table and table["worst_index"].notna().any():
+        ax.plot([], [], "ks", label="worst case over the tolerances")
     ax.set_xlabel(_label("rpm"))
     ax.set_ylabel("p-VARD index (dynamic / static WOB)")
     ax.set_title(_wrapped(title, 70))

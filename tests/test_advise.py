@@ -1,4 +1,5 @@
-"""The tool-setting advisor: the p-VARD index, its constraints, and the search that ranks by it."""
+"""The tool-setting advisor: the p-VARD index, its constraints, the search that ranks by it, and
+the worst case over the rig's tolerances that decides the recommendation."""
 
 import math
 
@@ -6,7 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pvard_cosim.advise import CONSTRAINTS, WIDEN, advise, index_of
+from pvard_cosim import sweep
+from pvard_cosim.advise import CONSTRAINTS, MU, TOLERANCES, WIDEN, advise, index_of
 from pvard_cosim.cli import main
 from pvard_cosim.modes import modes
 from pvard_cosim.physics import weight_on_bit
@@ -50,11 +52,14 @@ def test_the_index_is_the_dynamic_over_the_static_weight_on_bit_or_zero_where_a_
     # the margins say the same as the flags
     assert ((advice["flat_margin"] <= 0) <= advice["flat"].astype(bool)).all()
     assert (advice["bit_contact_lost"] == (advice["bit_contact_margin"] <= 0)).all()
-    assert advice["index"].is_monotonic_decreasing  # best first
+    # best first: by the worst case over the tolerances, then by the nominal index
+    judged = advice["worst_index"].notna()
+    assert advice.loc[judged, "worst_index"].is_monotonic_decreasing and judged.iloc[0]
+    assert (advice.loc[judged, "worst_index"] <= advice.loc[judged, "index"] + 1e-12).all()  # never above nominal
 
 
-def test_the_best_setting_resonates_inside_the_target_range(advice):
-    best = advice.iloc[0]
+def test_the_nominally_best_setting_resonates_inside_the_target_range(advice):
+    best = advice.loc[advice["index"].idxmax()]
     mode = modes("CompliantSDS", {n: best[n] for n in SMALL}).iloc[0]
     assert best["index"] > 0 and 250 <= mode["rpm"] <= 350
     # and its index beats the same setting's at the ends of the range (it is a resonance)
@@ -103,7 +108,7 @@ def test_the_recommended_setting_re_simulated_has_the_reported_index_and_margins
     from pvard_cosim.sweep import sampling_step
 
     best = advice.iloc[0]
-    point = {n: best[n] for n in SMALL} | {"amplitude": best["amplitude"], "rpm": float(best["rpm"])}
+    point = {n: best[n] for n in (*SMALL, "amplitude", "mu_e", "mu_s")} | {"rpm": float(best["rpm"])}
     period = 60.0 / point["rpm"]
     run = cosimulate("CompliantSDS", step=sampling_step(period, 1e-3), stop_time=40 * period,
                      parameters={**point, "ramp": 0.0, **periodic_start("CompliantSDS", point)})
@@ -139,3 +144,49 @@ def test_stresses_scale_with_the_deflection_as_the_standard_says():
     for point in ("I", "II", "III", "IV"):
         per_s = sigma[point] / s
         np.testing.assert_allclose(np.diff(per_s, 2), 0.0, atol=1e-9 * np.abs(per_s).max())
+
+
+def test_the_recommendation_keeps_its_index_and_no_flag_at_every_corner_of_its_tolerance_box(advice):
+    # re-simulated by the sweep (co-simulation from the linearised periodic start, settled):
+    # another engine than the continuation on the system FMU that judged it
+    best = advice.iloc[0]
+    assert best["worst_index"] > 0
+    point = {n: best[n].item() for n in (*SMALL, "amplitude", "mu_e", "mu_s")}
+    corners = [{**point, "rpm": best["rpm"] * (1 + r * TOLERANCES["rpm"]), "zeta": point["zeta"] * (1 + z * TOLERANCES["zeta"]),
+                "amplitude": point["amplitude"] * (1 + a * TOLERANCES["amplitude"])}
+               for r in (-1, 1) for z in (-1, 1) for a in (-1, 1)]
+    rows = index_of("CompliantSDS", sweep.run_points("CompliantSDS", corners, progress=False, bistable=False), hours=100)
+    assert (rows["index"] > 0).all(), rows[["rpm", "zeta", "amplitude", "index"]]
+    assert not rows[list(CONSTRAINTS)].astype(bool).any().any()
+    # the worst case is what the continuation found, within the corners' sampling of the box
+    assert rows["index"].min() >= best["worst_index"] * (1 - 0.01)
+
+
+def test_the_old_knife_edge_pick_fails_at_the_rigs_tolerances():
+    # nominally the best of the frictionless search (index 0.84 at 350 rpm); 3 % slower, or with a
+    # little more rock or a little less damping, its stack lifts off
+    table = advise("CompliantSDS", rpm=(250, 350), hours=100, settings={"I": [27], "J": [3], "plates": [6], "zeta": [0.05]},
+                   mu=(0.0, 0.0))
+    at_350 = table[table["rpm"] == 350.0].iloc[0]
+    assert at_350["index"] > 0.8
+    assert at_350["worst_index"] == 0 and "zeta -20%, amplitude +20%" in at_350["worst_case"]
+
+
+def test_a_rig_with_fixed_speeds_is_advised_at_those_speeds_only():
+    table = advise("CompliantSDS", speeds=(300, 600), hours=100, settings={"I": [20], "J": [1, 2], "plates": [0], "zeta": [0.15]})
+    assert set(table["rpm"]) <= {300.0, 600.0} and not table.empty
+    assert table.attrs["mu"] == (MU, MU)  # with the stack's friction by default
+
+
+@pytest.mark.parametrize("options, message", [
+    (dict(rpm_tolerance=1.5), r"rpm_tolerance = 1.5 must be a share in \[0, 1\) of the nominal value"),
+    (dict(zeta_tolerance=-0.1), r"zeta_tolerance = -0.1 must be a share in \[0, 1\)"),
+    (dict(speeds=[]), r"speeds = \[\] must be one or more rotary speeds > 0"),
+    (dict(speeds=[300, -5]), r"speeds = \[300, -5\] must be one or more rotary speeds > 0"),
+    (dict(mu=(2.0, 0.1)), r"mu_e = 2 is outside the allowed range \[0, 1\]"),
+    (dict(mu=0.1), r"mu = 0.1 must be \(mu_e, mu_s\)"),
+    (dict(rpm=(250,)), r"rpm = \(250,\) must be a range \(low, high\)"),
+])
+def test_bad_advisor_options_are_refused_before_any_work(options, message):
+    with pytest.raises(ValueError, match=message):
+        advise("CompliantSDS", **options)

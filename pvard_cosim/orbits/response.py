@@ -23,7 +23,7 @@ from ..sweep.duty import disc_duty
 from ..sweep.metrics import window_metrics
 from .continuation import Continuation
 from .maps import ENGINES, period_map
-from .shooting import NotConverged, linear_start, shoot
+from .shooting import NotConverged, linear_monodromy, linear_start, shoot
 
 SETTLE = 1e-3       # a landing has settled when a revolution moves the state by less than this of its scale
 MAX_REVOLUTIONS = 400
@@ -36,7 +36,7 @@ ROW = ("rpm", "branch", "continuation", "stable", "multiplier", "bifurcation", "
        "stress_max", "stress_range", "cycles_to_failure", "hours_to_failure", "long_life", "residual")
 
 
-def frequency_response(system, rpm=(200.0, 400.0), parameters=None, engine="fmu", max_points=400):
+def frequency_response(system, rpm=(200.0, 400.0), parameters=None, engine="fmu", paths=True, max_points=400):
     """One row per periodic orbit found over ``rpm`` = (low, high): ``rpm``, ``branch`` (a
     stretch of one stability between bifurcations, numbered along the continuations),
     ``continuation``, ``stable``, ``multiplier`` (the largest Floquet multiplier's modulus),
@@ -59,7 +59,7 @@ def frequency_response(system, rpm=(200.0, 400.0), parameters=None, engine="fmu"
     continuation = Continuation(pmap, low, high, max_points=max_points)
     branches = [continuation.follow(continuation.start(first_orbit(pmap, system, values, low)))]
     response = Response(system, {**DEFAULTS[system], **values}, pmap, continuation, branches)
-    up, down = response.path(upward=True), response.path(upward=False)
+    up, down = (response.path(upward=True), response.path(upward=False)) if paths else (None, None)
     table = response.table()
     table.attrs.update(system=system, engine=engine, parameters=values, rpm=(low, high), folds=response.bifurcations,
                        up=up, down=down, ended=[b.ended for b in response.branches],
@@ -83,7 +83,7 @@ def first_orbit(pmap, system, parameters, rpm):
     there, from where revolutions run from it settle."""
     guess = linear_start(system, parameters, rpm)
     try:
-        return shoot(pmap, rpm, guess)
+        return shoot(pmap, rpm, guess, matrix=linear_monodromy(system, parameters, rpm))
     except (NotConverged, ArithmeticError, np.linalg.LinAlgError):
         return land(pmap, rpm, guess)
 
@@ -251,18 +251,22 @@ class Response:
         return table
 
     def metrics(self, orbit):
-        from ..sweep import strokes_of
+        return orbit_metrics(self.system, self.parameters, self.map, orbit)
 
-        revolution = orbit.revolution
-        if "delta_stack" not in revolution:
-            revolution = revolution.assign(delta_stack=math.nan)
-        cycles_per_minute = orbit.rpm * self.map.lobes
-        found = window_metrics(revolution, [np.arange(len(revolution))], cycles_per_minute, self.map.amplitude,
-                               *strokes_of(self.system, self.parameters))
-        found.pop("energy_error")
-        duty = disc_duty(self.system, {**self.parameters, "rpm": orbit.rpm}, found)
-        return {"stable": orbit.stable, "multiplier": orbit.multiplier, "bifurcation": orbit.bifurcation, **found,
-                **duty, "residual": orbit.residual}
+
+def orbit_metrics(system, parameters, pmap, orbit):
+    """The sweep's metrics of ``orbit``'s revolution, its disc duty, its stability."""
+    from ..sweep import strokes_of
+
+    revolution = orbit.revolution
+    if "delta_stack" not in revolution:
+        revolution = revolution.assign(delta_stack=math.nan)
+    found = window_metrics(revolution, [np.arange(len(revolution))], orbit.rpm * pmap.lobes, pmap.amplitude,
+                           *strokes_of(system, parameters))
+    found.pop("energy_error")
+    duty = disc_duty(system, {**parameters, "rpm": orbit.rpm}, found)
+    return {"stable": orbit.stable, "multiplier": orbit.multiplier, "bifurcation": orbit.bifurcation, **found,
+            **duty, "residual": orbit.residual}
 
 
 def stable_orbits(table, rpm):

@@ -259,42 +259,110 @@ def estimate(total, todo, engine, scheduler):
 
 
 def _execute(scheduler, function, calls):
-    """``(call, function(*call))`` for every call, as they complete: on a local process pool
-    (None), a Dask LocalCluster ("local") or the Dask scheduler at an address. A call whose
-    worker died gives the exception instead of a result."""
+    """``(call, function(*call))`` for every call, as they complete, on :class:`Workers` started
+    for them. A call whose worker died gives the exception instead of a result."""
     if not calls:
         return
-    if scheduler is None:
-        pool = ProcessPoolExecutor(max_workers=os.cpu_count(), initializer=worker_start)
-        try:
-            futures = {pool.submit(function, *call): call for call in calls}
+    with Workers(scheduler) as workers:
+        yield from workers.run(function, calls)
+
+
+class Workers:
+    """Processes that run calls: a local process pool (``scheduler`` None), a Dask LocalCluster
+    ("local") or the Dask scheduler at an address; started at the first call and kept for every
+    batch of a job (a worker pays its imports and unpacked FMUs once), stopped on leaving."""
+
+    def __init__(self, scheduler):
+        self.scheduler, self.pool, self.client, self.cluster = scheduler, None, None, None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exception):
+        if self.pool is not None:  # on Ctrl-C too: cancel what has not started, do not wait for a long point
+            self.pool.shutdown(wait=False, cancel_futures=True)
+        if self.client is not None:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+        return False
+
+    def run(self, function, calls):
+        """``(call, function(*call))`` for every call, as they complete."""
+        if not calls:
+            return
+        if self.scheduler is None:
+            if self.pool is None:
+                self.pool = ProcessPoolExecutor(max_workers=os.cpu_count(), initializer=worker_start)
+            futures = {self.pool.submit(function, *call): call for call in calls}
             for future in as_completed(futures):
                 try:
                     yield futures[future], future.result()
                 except BrokenProcessPool as died:
                     yield futures[future], died
-        finally:  # on Ctrl-C too: cancel what has not started, do not wait for a long point
-            pool.shutdown(wait=False, cancel_futures=True)
-        return
-    import logging
+            return
+        from dask.distributed import as_completed as dask_completed
 
-    from dask.distributed import Client, LocalCluster, as_completed as dask_completed
-
-    cluster = (LocalCluster(n_workers=os.cpu_count(), threads_per_worker=1, processes=True, silence_logs=logging.ERROR)
-               if scheduler == "local" else None)
-    client = Client(cluster if cluster else scheduler)
-    try:
-        futures = client.map(function, *zip(*calls), pure=False)
+        if self.client is None:
+            self._connect()
+        futures = self.client.map(function, *zip(*calls), pure=False)
         of = dict(zip((f.key for f in futures), calls))
         for future in dask_completed(futures):
             try:
                 yield of[future.key], future.result()
             except Exception as died:  # the worker was lost (a KilledWorker), not the point's own failure
                 yield of[future.key], died
-    finally:
-        client.close()
-        if cluster:
-            cluster.close()
+
+    def stream(self, function, supply):
+        """``(call, function(*call))`` as they complete, one call in flight per worker: each time
+        one completes ``supply()`` gives the next call (None: none), so that it can depend on
+        the results so far (a bound)."""
+        width = os.cpu_count() or 1
+        if self.scheduler is None:
+            if self.pool is None:
+                self.pool = ProcessPoolExecutor(max_workers=width, initializer=worker_start)
+            submit = lambda call: self.pool.submit(function, *call)
+        else:
+            if self.client is None:
+                self._connect()
+            submit = lambda call: self.client.submit(function, *call, pure=False)
+        pending = {}
+        for _ in range(width):
+            call = supply()
+            if call is None:
+                break
+            pending[submit(call)] = call
+        while pending:
+            done = next(iter(_completed(pending, self.scheduler is None)))
+            call = pending.pop(done)
+            try:
+                yield call, done.result()
+            except Exception as died:  # the worker died (the calls catch their own failures)
+                yield call, died
+            following = supply()
+            if following is not None:
+                pending[submit(following)] = following
+
+    def _connect(self):
+        import logging
+
+        from dask.distributed import Client, LocalCluster
+
+        if self.scheduler == "local":
+            self.cluster = LocalCluster(n_workers=os.cpu_count(), threads_per_worker=1, processes=True,
+                                        silence_logs=logging.ERROR)
+        self.client = Client(self.cluster if self.cluster else self.scheduler)
+
+
+def _completed(pending, local):
+    """The futures of ``pending`` that are done, waiting for the first."""
+    if local:
+        from concurrent.futures import FIRST_COMPLETED, wait
+
+        return wait(pending, return_when=FIRST_COMPLETED).done
+    from dask.distributed import wait as dask_wait
+
+    return dask_wait(list(pending), return_when="FIRST_COMPLETED").done
 
 
 def worker_start():

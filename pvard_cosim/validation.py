@@ -10,6 +10,7 @@ import math
 import time as clock
 import warnings
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +33,44 @@ class Case:
     target_step: float = None  # ... at this step
     target_masters: tuple = ()
     why: str = ""  # what makes the case hard, for the report
+    # started on a periodic orbit at the case's rpm: "orbit" (where runs from the linearised one
+    # settle), or where two stable orbits coexist, "lower" or "upper" (shooting, pvard_cosim.orbits)
+    start_on: str = None
+
+    def run_parameters(self):
+        """The parameters of a run: the case's, and the orbit's start state where it starts on one."""
+        return {**self.parameters, **_orbit_start(self.system, tuple(sorted(self.parameters.items())), self.start_on)}
+
+
+@lru_cache(maxsize=None)
+def _orbit_start(system, parameters, start_on):
+    """The start state (and ramp = 0) of the orbit ``start_on`` at the parameters' rpm."""
+    if start_on is None:
+        return {}
+    from .orbits import frequency_response, period_map
+    from .orbits.response import amplitude as orbit_amplitude, land, stable_orbits
+    from .orbits.shooting import linear_start
+
+    parameters = dict(parameters)
+    rpm = parameters.pop("rpm")
+    pmap = period_map(system, parameters)
+    if start_on == "orbit":
+        orbit = land(pmap, rpm, linear_start(system, parameters, rpm))
+    else:
+        found = stable_orbits(frequency_response(system, rpm=(0.95 * rpm, 1.05 * rpm), parameters=parameters), rpm)
+        if len(found) < 2:
+            raise ValueError(f"{system} at {rpm:g} rpm with {parameters}: {len(found)} stable orbit(s), not two")
+        orbit = (min if start_on == "lower" else max)(found, key=orbit_amplitude)
+    return {**dict(zip(pmap.names, map(float, orbit.state))), "ramp": 0.0}
+
+
+# Figures 33 (its lightest curve) and 34 (its largest) at the inferred operating point (no plates)
+FIGURE_33 = {"plates": 0, "zeta": 0.05, "amplitude": 0.5e-3}
+FIGURE_34 = {"plates": 0, "zeta": 0.15, "amplitude": 1.4e-3}
+LIFT_OFF = ("The stack lifts off and lands every revolution: the rubbers' force drops to zero at lift-off and "
+            "jumps by b v at the landing (b v ~ 80 N), a jump in the PVARDTool FMU's output between the "
+            "TopDrive and DrillString FMUs; the reference integrates it as a hybrid system, switching the rubbers "
+            "at each located crossing. Started on the periodic orbit (shooting on the system FMU).")
 
 
 CASES = (
@@ -50,6 +89,17 @@ CASES = (
          "at zeta = 0.0004. The explicit masters need H well below 1e-4 s; the interface-Jacobian master stays "
          "stable at any step and meets 1 % at 1 ms."),
     Case("LDS", "CompliantLDS", {}, 3.0, 0.01, 1e-3, ("ijcsa",)),
+    Case("lift-off (Figure 33)", "CompliantSDS", {**FIGURE_33, "rpm": 290.0}, 2.0, 0.01, 1e-3, ("ijcsa",),
+         LIFT_OFF, "orbit"),
+    Case("lift-off (Figure 34)", "CompliantSDS", {**FIGURE_34, "rpm": 280.0}, 2.0, 0.01, 1e-3, ("ijcsa",),
+         LIFT_OFF, "orbit"),
+    # inside Figure 34's bistable band (folds at 260.8 and 273.3 rpm): each stable orbit, started on
+    Case("bistable, lower orbit", "CompliantSDS", {**FIGURE_34, "rpm": 266.0}, 2.0, 0.01, 1e-3, ("ijcsa",),
+         "Two stable orbits coexist at 266 rpm (README, Periodic orbits); this is the lower one (7.1 mm, the stack "
+         "stays pressed): a run started on it stays on it.", "lower"),
+    Case("bistable, upper orbit", "CompliantSDS", {**FIGURE_34, "rpm": 266.0}, 2.0, 0.01, 1e-3, ("ijcsa",),
+         "The upper of the two stable orbits at 266 rpm (13.1 mm: the stack lifts off by 4 mm every revolution). "
+         + LIFT_OFF.split(": ", 1)[1], "upper"),
 )
 
 
@@ -74,7 +124,8 @@ def compare(run, ref, window):
 
 def run_case(case, steps=STEPS, masters=tuple(MASTERS), progress=print):
     started = clock.perf_counter()
-    ref = reference.solve(case.system, stop_time=case.stop_time, parameters=case.parameters)
+    parameters = case.run_parameters()
+    ref = reference.solve(case.system, stop_time=case.stop_time, parameters=parameters)
     progress(f"{case.name}: reference in {clock.perf_counter() - started:.1f} s")
     rows = []
     for master in masters:
@@ -84,7 +135,7 @@ def run_case(case, steps=STEPS, masters=tuple(MASTERS), progress=print):
                 with warnings.catch_warnings():  # the report shows the energy residual itself
                     warnings.simplefilter("ignore")
                     run = cosimulate(case.system, master=master, step=step, stop_time=case.stop_time,
-                                     parameters=case.parameters)
+                                     parameters=parameters)
                 row.update(compare(run, ref, window=min(1.0, case.stop_time / 3)))
                 counters = run.attrs["master"]
                 row.update({k: counters[k] for k in ("steps", "rejected", "energy_error", "wall_time")})
@@ -122,7 +173,8 @@ def report(tables, out):
         part = table[table["case"] == case.name]
         if part.empty:
             continue
-        lines += [f"## {case.name} ({case.system}, {case.parameters or 'defaults'}, {case.stop_time:g} s)", "",
+        started = f", started on its {case.start_on} periodic orbit" if case.start_on else ""
+        lines += [f"## {case.name} ({case.system}, {case.parameters or 'defaults'}{started}, {case.stop_time:g} s)", "",
                   "| master | step [s] | x_top max | delta_stack max | F_bit max | amplitude | order | energy | steps | rejected | wall [s] | status |",
                   "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for _, r in part.iterrows():

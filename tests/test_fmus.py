@@ -211,6 +211,22 @@ def test_the_component_fmus_open_the_bit_rock_contact_like_the_reference():
     assert np.ptp(run.loc[late, "x_top"]) == pytest.approx(np.ptp(ref.loc[late, "x_top"]), rel=0.01)
 
 
+def test_the_tools_rubbers_push_only_while_the_stack_is_compressed(instance):
+    # the rings lie loose between the plates the discs press: lifted off 0.1 mm and parting,
+    # the PVARDTool FMU carries nothing; pressed at rest and parting, the stack's load less b v
+    # (the reference's law, tests/test_reference.py)
+    from pvard_cosim.reference.systems import make
+
+    model = make("CompliantSDS", {})  # the FMU's defaults: I = 20, J = 1, 2 plates, zeta = 0.15
+    moving = {"flange_a.v": -0.01, "flange_b.v": 0.02}  # the plates part at 0.03 m/s
+    for offset, expected in ((model.delta0 + 1e-4, 0.0),
+                             (0.0, float(model.stack.load(model.delta0, -1.0)) + model.b * -0.03)):
+        fmu = instance("PVARDTool")
+        fmu.initialize(s_rel_offset=offset, sprung_mass=model.m_top, **moving)  # the system binds the top mass
+        (force,) = fmu.get("flange_b.f")
+        assert abs(force) == pytest.approx(abs(expected), rel=1e-12, abs=1e-12), offset
+
+
 def test_two_builds_give_identical_archives(tmp_path):
     first = build(ALL["CompliantSDS"], tmp_path / "a", cross=False).read_bytes()
     second = build(ALL["CompliantSDS"], tmp_path / "b", cross=False).read_bytes()

@@ -68,8 +68,9 @@ def test_fixed_step_masters_converge_at_first_order(master, compliant_reference)
 @pytest.mark.parametrize("case", CASES, ids=lambda case: case.name)
 def test_the_default_master_meets_the_validation_target_of_every_case(case):
     # the default path is the product: no master, no step, no tolerance given
-    ref = reference.solve(case.system, stop_time=case.stop_time, parameters=case.parameters)
-    run = cosimulate(case.system, stop_time=case.stop_time, parameters=case.parameters)
+    parameters = case.run_parameters()  # the case's, on its periodic orbit where it starts on one
+    ref = reference.solve(case.system, stop_time=case.stop_time, parameters=parameters)
+    run = cosimulate(case.system, stop_time=case.stop_time, parameters=parameters)
     since = case.stop_time - min(1.0, case.stop_time / 3)
     assert abs(amplitude(run, since) / amplitude(ref, since) - 1) <= case.target
 

@@ -34,8 +34,10 @@ BASE = {"I": 20, "J": 1, "plates": 0, "amplitude": 0.5e-3}  # the study's operat
 
 
 def timed(grid, **options):
+    """A sweep's wall time and table; the bistable judgement (a continuation of each setting that
+    can fold, the same on every engine) is timed apart: ``bistable=True`` in ``options``."""
     start = time.perf_counter()
-    table = sweep.run("CompliantSDS", grid, base=BASE, progress=False, **options)
+    table = sweep.run("CompliantSDS", grid, base=BASE, progress=False, **{"bistable": False, **options})
     return time.perf_counter() - start, table
 
 
@@ -95,6 +97,15 @@ def main():
     print(f"  fmi2DoStep per FMU per macro step: {per_step:.2f}   {verdict(per_step <= 3)} (<= 3)")
     print(f"  simulated seconds: {table['simulated_time'].sum():.0f} in all, {table['simulated_time'].mean():.2f} per "
           f"point (median {table['simulated_time'].median():.2f}, largest {table['simulated_time'].max():.1f})")
+    from pvard_cosim.sweep.bistable import judge
+
+    started = time.perf_counter()
+    judged = judge("CompliantSDS", table)
+    bistable = time.perf_counter() - started
+    followed = judged.attrs["bistable"]
+    print(f"  bistable judgement (the sweep's default; left out above): {len(followed)} of {len(grid['zeta'])} curves "
+          f"followed in speed, {int(judged['bistable'].fillna(False).sum())} rows with two stable orbits, "
+          f"{bistable:.1f} s wall ({bistable / cosim:.2f} of the co-simulated sweep)")
 
     sample_speeds = [r for r in grid["rpm"] if r % 60 == 0]
     sample = {"zeta": grid["zeta"], "rpm": sample_speeds}

@@ -91,15 +91,22 @@ def cmd_study(args):
               "each natural frequency a quarter of its half-power bandwidth apart). "
               f"Lowest natural frequency at static equilibrium: "
               f"{lowest['rpm']:.0f} rpm (its damping ratio is zeta / 3: three rubbers in series).", "",
-              "| zeta | resonance [rpm] | peak amplitude [mm] | stack flat at [rpm] | periodic | failed |",
-              "|---|---|---|---|---|---|"]
+              "| zeta | resonance [rpm] | peak amplitude [mm] | stack flat at [rpm] | folds: two stable orbits between [rpm] "
+              "| periodic | failed |",
+              "|---|---|---|---|---|---|---|"]
+    folds = {f["setting"]["zeta"]: sorted(fold["rpm"] for fold in f["folds"] if fold["kind"] == "fold")
+             for f in table.attrs.get("bistable", {}).values()}
     for zeta, rows in table.groupby("zeta"):
         peak = rows.loc[rows["x_top_amplitude"].idxmax()]
         flat = rows.loc[rows["flat"].astype(bool), "rpm"]
         flat = f"{flat.min():.1f} to {flat.max():.1f}" if len(flat) else "never"
         failed = int(sweep.failed(rows).sum())
-        lines.append(f"| {zeta:g} | {peak['rpm']:.1f} | {peak['x_top_amplitude'] * 1e3:.2f} | {flat} | "
+        band = " and ".join(f"{r:.1f}" for r in folds.get(zeta, [])) or "none"
+        lines.append(f"| {zeta:g} | {peak['rpm']:.1f} | {peak['x_top_amplitude'] * 1e3:.2f} | {flat} | {band} | "
                      f"{int(rows['converged'].sum())}/{len(rows)} | {failed} |")
+    lines += ["", "Where a curve folds, the run from the linearised start shows one of two stable orbits: the "
+              "figure draws the other (D) at every such speed (`bistable`, `other_amplitude` in figure33.csv); "
+              "`pvard-cosim response CompliantSDS --set plates=0 --set zeta=0.05` follows every orbit."]
     curve = table[(table["zeta"] == 0.15) & (table["rpm"] > 0)]
     speeds = curve["rpm"].to_numpy()
     # the peak, and one speed each well below and well above it

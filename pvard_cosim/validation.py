@@ -68,9 +68,10 @@ def _orbit_start(system, parameters, start_on):
 FIGURE_33 = {"plates": 0, "zeta": 0.05, "amplitude": 0.5e-3}
 FIGURE_34 = {"plates": 0, "zeta": 0.15, "amplitude": 1.4e-3}
 LIFT_OFF = ("The stack lifts off and lands every revolution: the rubbers' force drops to zero at lift-off and "
-            "jumps by b v at the landing (b v ~ 80 N), a jump in the PVARDTool FMU's output between the "
-            "TopDrive and DrillString FMUs; the reference integrates it as a hybrid system, switching the rubbers "
-            "at each located crossing. Started on the periodic orbit (shooting on the system FMU).")
+            "jumps by b v at the landing (b = 263 N s/m at zeta = 0.15, v the closing speed), a jump in the "
+            "PVARDTool FMU's output between the TopDrive and DrillString FMUs; the reference integrates it as a "
+            "hybrid system, switching the rubbers at each located crossing. Started on the periodic orbit "
+            "(shooting on the system FMU).")
 
 
 CASES = (
@@ -173,7 +174,8 @@ def report(tables, out):
         part = table[table["case"] == case.name]
         if part.empty:
             continue
-        started = f", started on its {case.start_on} periodic orbit" if case.start_on else ""
+        started = {None: "", "orbit": ", started on its periodic orbit"}.get(
+            case.start_on, f", started on its {case.start_on} periodic orbit")
         lines += [f"## {case.name} ({case.system}, {case.parameters or 'defaults'}{started}, {case.stop_time:g} s)", "",
                   "| master | step [s] | x_top max | delta_stack max | F_bit max | amplitude | order | energy | steps | rejected | wall [s] | status |",
                   "|---|---|---|---|---|---|---|---|---|---|---|---|"]

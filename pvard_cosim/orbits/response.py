@@ -287,10 +287,11 @@ def stable_orbits(table, rpm):
     return found
 
 
-def stable_amplitudes(table, rpm):
-    """The amplitudes of the stable orbits at ``rpm`` in a :func:`frequency_response` table."""
+def stable_amplitudes(segments, rpm):
+    """The amplitudes of the stable orbits at ``rpm`` of a :func:`frequency_response`'s
+    ``attrs["segments"]`` (or the table itself)."""
     found = []
-    for segment in table.attrs["segments"]:
+    for segment in getattr(segments, "attrs", {}).get("segments", segments):
         if segment["stable"]:
             curve = Segment(None, [], True)
             curve.rpm, curve.amplitude = list(segment["rpm"]), list(segment["x_top_amplitude"])

@@ -242,6 +242,8 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
         from .bistable import judge
 
         table = judge(system, table, names, scheduler, Path(store) if store else None, progress)
+        if results:
+            results.judged(table)
     return table
 
 

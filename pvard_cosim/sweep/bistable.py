@@ -21,8 +21,10 @@ import math
 
 import pandas as pd
 
+from ..orbits.response import stable_amplitudes
+
 from ..modes import linear_response, modes
-from ..reference.systems import make
+from ..reference.systems import DEFAULTS, make
 from .store import key
 
 WINDOW = (0.6, 1.6)  # of the natural frequency: the continuation's speeds
@@ -74,40 +76,43 @@ def window_of(system, setting, rows):
     return low, high
 
 
-def analyse(system, setting, speeds, window):
-    """The stable orbits' amplitudes at each of ``speeds`` (a list per speed) and the folds, from
-    the continuation over ``window``; run in a sweep worker. A continuation that fails says why
-    in ``error`` (its rows then keep an unknown ``bistable``)."""
+def analyse(system, setting, window):
+    """The stable and unstable stretches of the setting's orbits over ``window`` (their speeds
+    and amplitudes, to the folds) and the folds, from the continuation; run in a sweep worker.
+    A continuation that fails says why in ``error`` (its rows then keep an unknown ``bistable``)."""
     from ..orbits import frequency_response
-    from ..orbits.response import stable_amplitudes
 
     try:
-        response = frequency_response(system, rpm=window, parameters=setting)
+        response = frequency_response(system, rpm=window, parameters=setting, paths=False)
     except Exception as failure:  # the sweep's rows stand; only this judgement is missing
-        return {"stable": {}, "folds": [], "error": f"{type(failure).__name__}: {failure}"}
-    return {"stable": {float(r): stable_amplitudes(response, r) for r in speeds},
-            "folds": response.attrs["folds"].to_dict("records"), "ended": response.attrs["ended"],
-            "simulated_time": float(response.attrs["cost"]["simulated_time"]), "error": ""}
+        return {"segments": [], "folds": [], "error": f"{type(failure).__name__}: {failure}"}
+    return {"segments": response.attrs["segments"], "folds": response.attrs["folds"].to_dict("records"),
+            "ended": response.attrs["ended"], "simulated_time": float(response.attrs["cost"]["simulated_time"]),
+            "error": ""}
 
 
-def judge(system, table, names, scheduler=None, store=None, progress=False):
+def judge(system, table, names=None, scheduler=None, store=None, progress=False):
     """``table`` (a sweep's rows) with ``bistable`` (True, False, or NA where the continuation
-    failed) and ``other_amplitude``; ``attrs["bistable"]``: per setting followed, its folds."""
+    failed) and ``other_amplitude``; ``attrs["bistable"]``: per setting followed, its folds.
+    ``names``: the sweep's parameters (default: the table's columns that are the system's)."""
     from . import _execute
 
+    if names is None:
+        names = [c for c in table.columns if c in DEFAULTS[system]]
     settings = settings_of(table, names)
     curves = Curves(store)
     calls, single = [], {}
     for token, (setting, indices) in settings.items():
         rows = table.loc[indices]
-        speeds = sorted(float(r) for r in rows["rpm"] if r > 0)
-        known = curves.results.get(token)
-        if not speeds or (known and not known.get("error") and set(speeds) <= set(known["stable"])):
+        if not (rows["rpm"] > 0).any():
             continue
-        if may_fold(system, setting, rows):
-            calls.append((system, setting, speeds, window_of(system, setting, rows)))
-        else:
-            single[token] = {"stable": {}, "folds": [], "error": "", "followed": False}
+        known = curves.results.get(token)
+        window = window_of(system, setting, rows) if may_fold(system, setting, rows) else None
+        if window is None:
+            single[token] = {"segments": [], "folds": [], "error": "", "followed": False}
+        elif not (known and "segments" in known and not known.get("error")
+                  and known["window"][0] <= window[0] and window[1] <= known["window"][1]):
+            calls.append((system, setting, window))
     if calls and progress:
         import sys
 
@@ -115,8 +120,8 @@ def judge(system, table, names, scheduler=None, store=None, progress=False):
               "system FMU)", file=sys.stderr)
     for call, result in _execute(scheduler, analyse, calls):
         if isinstance(result, BaseException):
-            result = {"stable": {}, "folds": [], "error": f"the worker died: {result}"}
-        curves.add(key(call[1]), {**result, "window": list(call[3])})
+            result = {"segments": [], "folds": [], "error": f"the worker died: {result}"}
+        curves.add(key(call[1]), {**result, "window": list(call[2])})
     return mark(table, {**curves.results, **single}, settings)
 
 
@@ -135,11 +140,12 @@ def mark(table, results, settings):
         if found.get("followed", True):
             followed[token] = {"setting": setting, "folds": found.get("folds", []), "error": found.get("error", ""),
                                "window": found.get("window")}
+        window = found.get("window")
         for index in indices:
             rpm, amplitude = float(table.at[index, "rpm"]), float(table.at[index, "x_top_amplitude"])
-            stable = found["stable"].get(rpm)
-            if stable is None or not math.isfinite(amplitude):
-                continue
+            if window is None or not (window[0] <= rpm <= window[1]) or not math.isfinite(amplitude):
+                continue  # outside the window: far from resonance, one orbit
+            stable = stable_amplitudes(found["segments"], rpm)
             others = [a for a in stable if abs(a - amplitude) > DIFFERENT * max(a, amplitude)]
             if others and (len(stable) >= 2 or len(others) == len(stable)):
                 table.at[index, "bistable"] = True
@@ -157,16 +163,14 @@ class Curves:
         self.results = {}
         if self.path is not None and self.path.exists():
             try:
-                self.results = {k: _revive(v) for k, v in json.loads(self.path.read_text()).items()}
+                self.results = json.loads(self.path.read_text())
             except (OSError, ValueError):
                 self.results = {}
 
     def add(self, token, result):
         self.results[token] = result
-        if self.path is not None:
-            self.path.write_text(json.dumps(self.results, default=float))
+        if self.path is not None:  # replaced whole, so that a kill leaves the old file or the new
+            temporary = self.path.with_name(self.path.name + ".tmp")
+            temporary.write_text(json.dumps(self.results, default=float))
+            temporary.replace(self.path)
 
-
-def _revive(result):
-    result["stable"] = {float(r): list(v) for r, v in result["stable"].items()}
-    return result

@@ -24,6 +24,9 @@ from .metrics import METRICS
 
 NUMBERS = METRICS + ("simulated_time", "macro_steps", "fmu_steps")  # read back as floats (NaN allowed)
 FLAGS = ("converged", "flat", "lift_off") + DUTY_FLAGS
+# Columns judged over the whole sweep after its points (.bistable), written into the store when
+# it is complete; a row that arrives before its judgement leaves them empty.
+JUDGED = ("bistable", "other_amplitude")
 
 
 def key(point):
@@ -72,6 +75,9 @@ class Store:
         if not new:  # append in the file's column order
             with open(self.path, newline="") as handle:
                 header = next(csv.reader(handle), [])
+            for column in JUDGED:
+                if column in header and column not in frame:
+                    frame[column] = pd.NA  # not judged yet
             if set(header) != set(frame.columns):
                 raise ValueError(f"store {self.path} has the columns {', '.join(header)}; this row has "
                                  f"{', '.join(frame.columns)}: use another store for this sweep")
@@ -80,6 +86,28 @@ class Store:
             frame.to_csv(handle, header=new, index=False)
             handle.flush()
             os.fsync(handle.fileno())
+
+    def judged(self, table):
+        """Write the stored rows again with the judged columns (:data:`JUDGED`) of ``table``'s
+        rows (other rows of the store keep theirs), each file replaced whole: the store then is
+        the sweep's result, and still resumes."""
+        stored = self.load()
+        judged = table.set_index("point_key")[list(JUDGED)]
+        for column in JUDGED:
+            known = stored[column] if column in stored else pd.Series(pd.NA, index=stored.index, dtype=object)
+            stored[column] = stored["point_key"].map(judged[column]).astype(object).where(
+                stored["point_key"].isin(judged.index), known)
+        columns = [c for c in stored.columns if c != "point_key"] + ["point_key"]
+        if self.parquet:
+            for _, row in stored.iterrows():
+                name = hashlib.sha1(row["point_key"].encode()).hexdigest()[:16]
+                temporary = self.path / f".{name}.tmp"
+                pd.DataFrame([row[columns]]).to_parquet(temporary, index=False)
+                os.replace(temporary, self.path / f"{name}.parquet")
+            return
+        temporary = self.path.with_suffix(".csv.tmp")
+        stored[columns].to_csv(temporary, index=False)
+        os.replace(temporary, self.path)
 
     def _load_csv(self):
         if not self.path.exists() or self.path.stat().st_size == 0:

@@ -48,7 +48,7 @@ import pandas as pd
 
 from . import sweep
 from .modes import modes
-from .parameters import check_points
+from .parameters import check_points, check_speed_range
 from .physics import weight_on_bit
 from .orbits import frequency_response
 from .orbits.response import stable_amplitudes
@@ -139,13 +139,7 @@ def _speeds(rpm, speeds):
         if not targets or not all(math.isfinite(v) and v > 0 for v in targets):
             raise ValueError(f"speeds = {speeds!r} must be one or more rotary speeds > 0 [rpm]")
         return targets[0], targets[-1], targets
-    try:
-        low, high = (float(v) for v in rpm)
-    except (TypeError, ValueError):
-        raise ValueError(f"rpm = {rpm!r} must be a range (low, high) [rpm]") from None
-    if not (math.isfinite(low) and math.isfinite(high) and 0 < low < high):
-        raise ValueError(f"rpm = ({low:g}, {high:g}) must be a range 0 < low < high")
-    return low, high, None
+    return (*check_speed_range(rpm), None)
 
 
 def _tolerance(name, value):

@@ -291,8 +291,9 @@ def cmd_response(args):
     print(f"{len(table)} orbits ({int((~table['stable']).sum())} unstable), {cost['revolutions']} revolutions "
           f"({cost['simulated_time']:.0f} s simulated) in {cost['wall_time']:.1f} s")
     print(out / f"{name}.csv")
-    print(plots.response_figure(table, out / f"{name}.png",
-                                f"{args.system} {parameters or ''}: periodic orbits, {args.rpm[0]:g}-{args.rpm[1]:g} rpm"))
+    setting = ", ".join(plots.value_label(n, v) for n, v in parameters.items())
+    print(plots.response_figure(table, out / f"{name}.png", f"{args.system}{', ' + setting if setting else ''}: "
+                                f"periodic orbits, {args.rpm[0]:g}-{args.rpm[1]:g} rpm"))
 
 
 def response_summary(table):

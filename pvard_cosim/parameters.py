@@ -152,3 +152,14 @@ def check_run(stop_time, output_interval=None, step=None):
                          f"(about {stop_time / interval * 80 / 1e9:.3g} GB); at most {MAX_ROWS:.0e}: "
                          "shorten the run or raise output_interval")
     return stop_time, output_interval, step
+
+
+def check_speed_range(rpm):
+    """(low, high) [rpm] of a speed range: two finite numbers, 0 < low < high."""
+    try:
+        low, high = (float(v) for v in rpm)
+    except (TypeError, ValueError):
+        raise ValueError(f"rpm = {rpm!r} must be a range (low, high) [rpm]") from None
+    if not (math.isfinite(low) and math.isfinite(high) and 0 < low < high):
+        raise ValueError(f"rpm = ({low:g}, {high:g}) must be a range 0 < low < high [rpm]")
+    return low, high

@@ -105,7 +105,7 @@ def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=N
         groups = part.groupby(curves, sort=True) if curves else [(None, part)]
         for value, rows in groups:
             rows = rows.sort_values(x)
-            line, = ax.plot(rows[x], rows["x_top_amplitude"] * 1e3, "-", label=_value_label(curves, value))
+            line, = ax.plot(rows[x], rows["x_top_amplitude"] * 1e3, "-", label=value_label(curves, value))
             unsettled = ~rows["converged"].astype(bool) if "converged" in rows else None
             bounce = rows["F_bit_min"] < 0 if "F_bit_min" in rows else None
             for marked, marker in ((rows["flat"].astype(bool), "x"), (rows["lift_off"].astype(bool), "o"),
@@ -128,7 +128,7 @@ def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=N
             ax.set_xscale("log")
         ax.set_xlabel(_label(x))
         ax.set_ylabel("top displacement amplitude [mm]")
-        ax.set_title(_wrapped(title if panel is None else f"{title}, {_value_label(panels, panel)}", 60))
+        ax.set_title(_wrapped(title if panel is None else f"{title}, {value_label(panels, panel)}", 60))
         ax.grid(alpha=0.3)
         if curves:
             ax.legend(fontsize="small", title="x flat, o lift-off, v bit bounce, + unsettled,\n: natural frequency, "
@@ -136,7 +136,7 @@ def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=N
     return _save(fig, path)
 
 
-def _value_label(name, value):
+def value_label(name, value):
     """A curve's or a panel's label, in the figure's units (a rock amplitude in mm, not m)."""
     if name is None:
         return None
@@ -250,10 +250,11 @@ def response_figure(table, path, title):
     for segment in table.attrs["segments"]:
         stable = segment["stable"]
         ax.plot(segment["rpm"], [a * 1e3 for a in segment["x_top_amplitude"]], "-" if stable else "--",
-                color="black", lw=1.6 if stable else 1.0)
+                color="black", lw=1.6 if stable else 1.2, zorder=3)
     for flag, marker in (("lift_off", "o"), ("flat", "x")):
         marked = table[table[flag].astype(bool)]
-        ax.plot(marked["rpm"], marked["x_top_amplitude"] * 1e3, marker, color="gray", mfc="none", ms=4, lw=0)
+        ax.plot(marked["rpm"], marked["x_top_amplitude"] * 1e3, marker, color="tab:gray", mfc="none", ms=3,
+                lw=0, alpha=0.6, zorder=2)
     folds = table.attrs.get("folds")
     if folds is not None and len(folds):
         ax.plot(folds["rpm"], folds["x_top_amplitude"] * 1e3, "^", color="tab:orange", ms=8, lw=0, label="fold")

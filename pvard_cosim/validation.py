@@ -7,6 +7,7 @@ and the cost (macro steps, rejected steps, fmi2DoStep calls, wall time).
 """
 
 import math
+import re
 import time as clock
 import warnings
 from dataclasses import dataclass, field
@@ -191,9 +192,14 @@ def report(tables, out):
             lines += [f"Fails here at some step (diverged, or amplitude off by more than 10 %): {', '.join(failing)}.", ""]
         if case.why:
             lines += [case.why, ""]
-        plots.validation_errors(part, out / f"validation_{case.name.replace(' ', '_')}.png", case.name)
+        plots.validation_errors(part, out / f"validation_{_file_name(case.name)}.png", case.name)
     (out / "validation.md").write_text("\n".join(lines) + "\n")
     return out / "validation.md"
+
+
+def _file_name(name):
+    """A case's name as a file name any link and shell take: letters, digits and underscores."""
+    return re.sub(r"[^A-Za-z0-9]+", "_", name).strip("_")
 
 
 def _target_line(case, part):

@@ -247,3 +247,16 @@ def test_a_setting_whose_response_cannot_reach_a_kink_is_not_followed():
     table = sweep.run("CompliantSDS", {"rpm": [250.0, 296.0]}, base={**FIGURE_33_LIGHTEST, "zeta": 1.0},
                       progress=False)
     assert not table["bistable"].any() and table.attrs["bistable"] == {}
+
+
+def test_a_row_at_a_speed_no_branch_reached_is_not_known_rather_than_unique():
+    # the judgement covers 240-260 rpm with one stable orbit; 300 rpm lies in its window but no
+    # branch got there (a continuation that failed near a flat stack, say): NA, not False
+    from pvard_cosim.sweep.bistable import mark
+
+    table = pd.DataFrame({"rpm": [250.0, 300.0], "x_top_amplitude": [2e-3, 3e-3]})
+    found = {"setting": {"segments": [{"stable": True, "rpm": [240.0, 260.0], "x_top_amplitude": [2e-3, 2e-3]}],
+                         "covered": [[240.0, 260.0]], "window": [200.0, 400.0], "folds": [], "error": ""}}
+    marked = mark(table, found, {"setting": ({}, [0, 1])})
+    assert marked.loc[0, "bistable"] == False  # noqa: E712 (a nullable boolean)
+    assert pd.isna(marked.loc[1, "bistable"])

@@ -132,14 +132,22 @@ class Continuation:
         row[-1] = 1.0
         return self._newton(predicted, point.jacobian, row, lambda u: u[-1] - rpm / self.unit)
 
-    def _newton(self, u, jacobian, row, constraint):
-        matrix = np.vstack([jacobian, row])
+    def _residual_at(self, u):
+        """(residual, revolution) at ``u``, or None where no revolution runs (a speed <= 0, a
+        blow-up): the corrector then fails and the step is halved."""
         if not (self._rpm(u) > 0):
             return None
         try:
-            f, revolution = self.residual(u, record=True)
+            return self.residual(u, record=True)
         except ArithmeticError:
             return None
+
+    def _newton(self, u, jacobian, row, constraint):
+        matrix = np.vstack([jacobian, row])
+        found = self._residual_at(u)
+        if found is None:
+            return None
+        f, revolution = found
         for iteration in range(MAX_CORRECTIONS):
             g = np.append(f, constraint(u))
             size = float(np.max(np.abs(f)))
@@ -150,12 +158,10 @@ class Continuation:
                 return Orbit(rpm, x, multipliers_of(measured), size, iteration, revolution, measured, end)
             step = np.linalg.solve(matrix, -g)
             trial = u + step
-            if not (self._rpm(trial) > 0):
+            found = self._residual_at(trial)
+            if found is None:
                 return None
-            try:
-                trial_f, trial_revolution = self.residual(trial, record=True)
-            except ArithmeticError:
-                return None
+            trial_f, trial_revolution = found
             if np.max(np.abs(trial_f)) > 2 * size and size < 1e-2:  # diverging from near the branch
                 return None
             # Broyden's update of the rows of the map (the constraint is linear)

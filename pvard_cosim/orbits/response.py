@@ -17,7 +17,7 @@ import time as clock
 import numpy as np
 import pandas as pd
 
-from ..parameters import check
+from ..parameters import check, check_speed_range
 from ..reference.systems import DEFAULTS
 from ..sweep.duty import disc_duty
 from ..sweep.metrics import window_metrics
@@ -36,7 +36,7 @@ ROW = ("rpm", "branch", "continuation", "stable", "multiplier", "bifurcation", "
        "stress_max", "stress_range", "cycles_to_failure", "hours_to_failure", "long_life", "residual")
 
 
-def frequency_response(system, rpm=(200.0, 400.0), parameters=None, engine="fmu", paths=True, max_points=400):
+def frequency_response(system, rpm=(200.0, 400.0), parameters=None, engine="fmu", paths=True, max_points=200):
     """One row per periodic orbit found over ``rpm`` = (low, high): ``rpm``, ``branch`` (a
     stretch of one stability between bifurcations, numbered along the continuations),
     ``continuation``, ``stable``, ``multiplier`` (the largest Floquet multiplier's modulus),
@@ -45,10 +45,12 @@ def frequency_response(system, rpm=(200.0, 400.0), parameters=None, engine="fmu"
     as start parameters (``top.s_start``, ...: a run with them and ``ramp`` = 0 starts on it).
     ``attrs``: ``folds`` (rpm, amplitude, kind), ``up`` and ``down`` (the paths of a rig
     ramping its speed, ``jump`` marking where it jumps), ``segments`` (each branch's curve, to
-    its folds), ``ended`` (why each continuation stopped), ``cost``. ``engine``: "fmu" (the
+    its folds), ``ended`` (why each continuation stopped), ``covered`` (the speeds the branches
+    span: a continuation from the low end that turns back or stops is met by one from the high
+    end), ``cost``. ``engine``: "fmu" (the
     system FMU) or "reference" (the reference ODE)."""
     started = clock.perf_counter()
-    low, high = _speed_range(rpm)
+    low, high = check_speed_range(rpm)
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r} is not one of {', '.join(ENGINES)}")
     given = dict(parameters or {})
@@ -58,24 +60,20 @@ def frequency_response(system, rpm=(200.0, 400.0), parameters=None, engine="fmu"
     pmap = period_map(system, values, engine)
     continuation = Continuation(pmap, low, high, max_points=max_points)
     branches = [continuation.follow(continuation.start(first_orbit(pmap, system, values, low)))]
+    if not _reaches(branches, high):  # the branch from below turned back or stopped: follow one from above too
+        branches.append(continuation.follow(continuation.start(first_orbit(pmap, system, values, high), upward=False)))
     response = Response(system, {**DEFAULTS[system], **values}, pmap, continuation, branches)
     up, down = (response.path(upward=True), response.path(upward=False)) if paths else (None, None)
     table = response.table()
     table.attrs.update(system=system, engine=engine, parameters=values, rpm=(low, high), folds=response.bifurcations,
-                       up=up, down=down, ended=[b.ended for b in response.branches],
+                       up=up, down=down, ended=[b.ended for b in response.branches], covered=response.covered(),
                        cost={"revolutions": pmap.evaluations, "simulated_time": pmap.simulated,
                              "wall_time": clock.perf_counter() - started})
     return table
 
 
-def _speed_range(rpm):
-    try:
-        low, high = (float(v) for v in rpm)
-    except (TypeError, ValueError):
-        raise ValueError(f"rpm = {rpm!r} must be a range (low, high) [rpm]") from None
-    if not (math.isfinite(low) and math.isfinite(high) and 0 < low < high):
-        raise ValueError(f"rpm = ({low:g}, {high:g}) must be a range 0 < low < high [rpm]")
-    return low, high
+def _reaches(branches, rpm):
+    return any(abs(point.orbit.rpm - rpm) <= 1e-9 * rpm for branch in branches for point in branch.points)
 
 
 def first_orbit(pmap, system, parameters, rpm):
@@ -172,7 +170,24 @@ class Response:
                 current = Segment(b, [q.orbit], q.orbit.stable)
                 current.bound(rpm_at, amplitude_at, at_end=False)
             self.segments.append(current)
-        self.bifurcations = pd.DataFrame(rows, columns=["rpm", "x_top_amplitude", "kind", "continuation"])
+        unique = []  # a branch continued from a landing both ways may retrace another's bifurcations
+        for row in rows:
+            if not any(row["kind"] == u["kind"] and abs(row["rpm"] - u["rpm"]) <= 1e-3 * u["rpm"]
+                       and abs(row["x_top_amplitude"] - u["x_top_amplitude"]) <= 1e-3 * u["x_top_amplitude"]
+                       for u in unique):
+                unique.append(row)
+        self.bifurcations = pd.DataFrame(unique, columns=["rpm", "x_top_amplitude", "kind", "continuation"])
+
+    def covered(self):
+        """The speed intervals the branches span, merged: outside them no orbit was looked at."""
+        spans = sorted((min(o.rpm for o in b.orbits), max(o.rpm for o in b.orbits)) for b in self.branches if b.points)
+        merged = []
+        for lo, hi in spans:
+            if merged and lo <= merged[-1][1]:
+                merged[-1][1] = max(merged[-1][1], hi)
+            else:
+                merged.append([lo, hi])
+        return merged
 
     def stable_at(self, rpm):
         """[(segment index, amplitude)] of the stable segments that hold an orbit at ``rpm``."""

@@ -30,6 +30,7 @@ from .store import key
 WINDOW = (0.6, 1.6)  # of the natural frequency: the continuation's speeds
 REACH = 0.8          # the linear response's swing, of the way to a kink, that may fold
 DIFFERENT = 0.1      # a row whose amplitude is this far from every stable orbit found is a third
+MAX_ORBITS = 150     # per continuation: a branch that needs more (tori, period doublings) is left there
 
 
 def settings_of(table, names):
@@ -83,10 +84,11 @@ def analyse(system, setting, window):
     from ..orbits import frequency_response
 
     try:
-        response = frequency_response(system, rpm=window, parameters=setting, paths=False)
+        response = frequency_response(system, rpm=window, parameters=setting, paths=False, max_points=MAX_ORBITS)
     except Exception as failure:  # the sweep's rows stand; only this judgement is missing
-        return {"segments": [], "folds": [], "error": f"{type(failure).__name__}: {failure}"}
+        return {"segments": [], "folds": [], "covered": [], "error": f"{type(failure).__name__}: {failure}"}
     return {"segments": response.attrs["segments"], "folds": response.attrs["folds"].to_dict("records"),
+            "covered": response.attrs["covered"],
             "ended": response.attrs["ended"], "simulated_time": float(response.attrs["cost"]["simulated_time"]),
             "error": ""}
 
@@ -110,7 +112,7 @@ def judge(system, table, names=None, scheduler=None, store=None, progress=False)
         window = window_of(system, setting, rows) if may_fold(system, setting, rows) else None
         if window is None:
             single[token] = {"segments": [], "folds": [], "error": "", "followed": False}
-        elif not (known and "segments" in known and not known.get("error")
+        elif not (known and "covered" in known and not known.get("error")
                   and known["window"][0] <= window[0] and window[1] <= known["window"][1]):
             calls.append((system, setting, window))
     if calls and progress:
@@ -120,7 +122,7 @@ def judge(system, table, names=None, scheduler=None, store=None, progress=False)
               "system FMU)", file=sys.stderr)
     for call, result in _execute(scheduler, analyse, calls):
         if isinstance(result, BaseException):
-            result = {"segments": [], "folds": [], "error": f"the worker died: {result}"}
+            result = {"segments": [], "folds": [], "covered": [], "error": f"the worker died: {result}"}
         curves.add(key(call[1]), {**result, "window": list(call[2])})
     return mark(table, {**curves.results, **single}, settings)
 
@@ -145,6 +147,9 @@ def mark(table, results, settings):
             rpm, amplitude = float(table.at[index, "rpm"]), float(table.at[index, "x_top_amplitude"])
             if window is None or not (window[0] <= rpm <= window[1]) or not math.isfinite(amplitude):
                 continue  # outside the window: far from resonance, one orbit
+            if not any(lo <= rpm <= hi for lo, hi in found.get("covered", [])):
+                table.at[index, "bistable"] = pd.NA  # no branch reached this speed: not known
+                continue
             stable = stable_amplitudes(found["segments"], rpm)
             others = [a for a in stable if abs(a - amplitude) > DIFFERENT * max(a, amplitude)]
             if others and (len(stable) >= 2 or len(others) == len(stable)):

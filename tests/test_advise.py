@@ -125,7 +125,7 @@ def test_requiring_more_hours_never_raises_the_best_index(advice):
 
 
 def test_a_stack_that_goes_flat_at_the_target_speed_is_never_recommended():
-    # a 2 mm rock flattens the soft stacks at resonance (they go flat from 1.7 mm, README)
+    # a 2 mm rock flattens the soft stacks at resonance (no plates: flat from 1.45 mm, README)
     table = advise("CompliantSDS", rpm=(250, 350), hours=100, amplitude=2e-3,
                    settings={"I": [20], "J": [1], "plates": [0, 1], "zeta": [0.15]})
     assert table["flat"].astype(bool).any()

@@ -93,21 +93,25 @@ class Store:
         the sweep's result, and still resumes."""
         stored = self.load()
         judged = table.set_index("point_key")[list(JUDGED)]
+        before = stored.reindex(columns=list(JUDGED)).astype(object)
         for column in JUDGED:
             known = stored[column] if column in stored else pd.Series(pd.NA, index=stored.index, dtype=object)
             stored[column] = stored["point_key"].map(judged[column]).astype(object).where(
                 stored["point_key"].isin(judged.index), known)
+        changed = ~(before.fillna("NA").astype(str) == stored[list(JUDGED)].astype(object).fillna("NA").astype(str)
+                    ).all(axis=1)
         columns = [c for c in stored.columns if c != "point_key"] + ["point_key"]
-        if self.parquet:
-            for _, row in stored.iterrows():
+        if self.parquet:  # only the parts whose judgement changed: the others stay as they were
+            for _, row in stored[changed].iterrows():
                 name = hashlib.sha1(row["point_key"].encode()).hexdigest()[:16]
                 temporary = self.path / f".{name}.tmp"
                 pd.DataFrame([row[columns]]).to_parquet(temporary, index=False)
                 os.replace(temporary, self.path / f"{name}.parquet")
             return
-        temporary = self.path.with_suffix(".csv.tmp")
-        stored[columns].to_csv(temporary, index=False)
-        os.replace(temporary, self.path)
+        if changed.any() or list(stored.columns) != columns:
+            temporary = self.path.with_suffix(".csv.tmp")
+            stored[columns].to_csv(temporary, index=False)
+            os.replace(temporary, self.path)
 
     def _load_csv(self):
         if not self.path.exists() or self.path.stat().st_size == 0:

@@ -23,3 +23,12 @@ def test_every_relative_link_and_image_of_the_readme_is_a_committed_file():
     committed = set(listed.stdout.split()) if listed.returncode == 0 else None
     missing = sorted(t for t in targets if not (ROOT / t).exists() or (committed is not None and t not in committed))
     assert targets and not missing, missing
+
+
+def test_every_subpackage_is_installed():
+    # CI installs the wheel, not the tree: a package left out of pyproject is missing there only
+    import tomllib
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {"pvard_cosim." + ".".join(p.parent.relative_to(ROOT / "pvard_cosim").parts)
+             for p in (ROOT / "pvard_cosim").rglob("__init__.py") if p.parent != ROOT / "pvard_cosim"}
+    assert found <= listed, sorted(found - listed)

@@ -77,7 +77,7 @@ def main():
     print(f"\nfmi2GetReal (1 variable, baseline): {get_real * 1e6:.2f} us")
     print(f"fmi2DoStep (1 ms, default rtol 1e-6): {do_step * 1e6:.2f} us = {do_step / get_real:.0f} x baseline")
     print("\nCommon subexpressions named once in model.c (sympy.cse), against the same model without:")
-    from pvard_cosim.fmu import build
+    from pvard_cosim.fmu.build import build
     from pvard_cosim.models.fmus import ALL
 
     with tempfile.TemporaryDirectory() as folder:

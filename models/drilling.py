@@ -10,13 +10,14 @@ from types import SimpleNamespace
 import sympy as sp
 
 from pvard_cosim.blocks import Component, time
-from pvard_cosim.physics import (LDS_SPRINGS, SYMPY, DrillString as StringData, FrictionGeometry, formation_stiffness,
+from pvard_cosim.physics import (LDS_SPRINGS, DrillString as StringData, FrictionGeometry, formation_stiffness,
                                  friction_direction, stack_load)
 from pvard_cosim.physics.stack import stack_length
 from pvard_cosim.physics.rig import (FORMATION_DAMPING_RATIO, LDS_STACK_SPACE, LDS_TOP_MASS, LOWER_BODY_MASS, SDS_RUBBERS,
                                      MAX_LOBES, MAX_RPM, RAMP, WOB_INTERCEPT, WOB_PER_PLATE, damping_coefficient, top_mass)
 from pvard_cosim.physics.friction import ENERGY, STUDY
 from pvard_cosim.physics.rubber import lab_damping_coefficient, zhong_damping_ns_per_mm, zhong_stiffness_kn_per_mm
+from pvard_cosim.physics.backend import SYMPY
 from pvard_cosim.physics.units import G
 
 from .translational import Damper, Mass, PartialCompliant, PartialTwoFlanges, SpringDamper

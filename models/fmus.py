@@ -1,4 +1,5 @@
-"""What fmus/ holds: the component FMUs of the co-simulation partitions and the system FMUs.
+"""What fmus/ holds: the component FMUs of the co-simulation partitions, the system FMUs and the
+systems' coupling descriptions.
 
 Partition (DESIGN.md): stiff elements never straddle an FMU boundary. TopDrive answers a
 velocity to the force the p-VARD puts on it; PVARDTool answers forces to the velocities of its
@@ -6,12 +7,17 @@ two ends; DrillString (lower body, string, bit, formation) answers its top veloc
 force on the rock; BitRock is the rock's motion (its force input is the reaction, unused).
 """
 
-from pvard_cosim.blocks import FORCE_OUT, VELOCITY_OUT
-from pvard_cosim.fmu import FmuSpec
+from pathlib import Path
 
+from fmpy import read_model_description
+
+from pvard_cosim.blocks import FORCE_OUT, VELOCITY_OUT
+from pvard_cosim.fmu.build import FmuSpec
+from pvard_cosim.fmu.coupling import describe, text
 from pvard_cosim.physics.rig import LDS_RUBBERS
 
 from .drilling import BitRock, DrillString, PneumaticTopDrive, PVARDTool, TopDrive
+from . import systems
 from .systems import SDS_SPRING, CompliantLDS, CompliantSDS, RigidSDS
 
 
@@ -46,3 +52,12 @@ SYSTEMS = {name: FmuSpec(name, system, {}, SYSTEM_EXPERIMENT)
            for name, system in (("RigidSDS", RigidSDS), ("CompliantSDS", CompliantSDS), ("CompliantLDS", CompliantLDS))}
 
 ALL = {**COMPONENTS, **SYSTEMS}
+
+
+def coupling_text(system, folder):
+    """The text of ``system``'s coupling description (``<system>.json``), from its model and the
+    interfaces of the component FMUs in ``folder``."""
+    partition = PARTITIONS[system]
+    variables = {child: {v.name: v for v in read_model_description(str(Path(folder) / f"{fmu}.fmu")).modelVariables}
+                 for child, fmu in partition.items()}
+    return text(describe(getattr(systems, system)(), partition, variables))

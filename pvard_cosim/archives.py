@@ -4,6 +4,8 @@ are unpacked into (absolute paths, drive letters, '..')."""
 import zipfile
 from pathlib import PurePosixPath, PureWindowsPath
 
+ZIP_DATE = (1980, 1, 1, 0, 0, 0)  # the fixed timestamp of every entry we write: same content, same bytes
+
 
 def check_members(path):
     """Raise ValueError naming the first entry of the zip at ``path`` that escapes its folder."""

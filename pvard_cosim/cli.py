@@ -1,10 +1,11 @@
 """The ``pvard-cosim`` command: one verb per job, mirroring the Python API."""
 
 import argparse
+import csv
 import sys
 from pathlib import Path
 
-from . import plots, spring_curves
+from . import spring_curves
 from .interrupted import Interrupted
 from .parameters import check_time
 from .physics import DiscSpring, spring
@@ -35,6 +36,7 @@ def _disc_from_args(args):
 
 def write_figure(number, out):
     """The study's Figure ``number``: CSV and PNG in ``out``; returns their paths."""
+    from . import plots  # matplotlib, loaded only by a verb that draws
     panels = spring_curves.figure(number)
     table = spring_curves.panels_table(panels)
     out.mkdir(parents=True, exist_ok=True)
@@ -45,6 +47,7 @@ def write_figure(number, out):
 
 
 def cmd_spring_curve(args):
+    from . import plots  # matplotlib, loaded only by a verb that draws
     out = writable_folder(args.out)
     if args.figure is not None:
         paths = write_figure(args.figure, out)
@@ -65,6 +68,7 @@ def cmd_spring_curve(args):
 def cmd_study(args):
     """The main job: the spring curves, the Figure 33 sweep co-simulated, a sample of its points
     validated against the reference ODE, and a summary, into one folder."""
+    from . import plots  # matplotlib, loaded only by a verb that draws
     from . import sweep
     from .master.algorithms import master_class
     from .modes import modes
@@ -134,23 +138,32 @@ STUDY_BASE = {"I": 20, "J": 1, "plates": 0, "amplitude": 0.5e-3}
 
 
 def cmd_build(args):
-    """Regenerate every FMU of fmus/ (or, with --check, fail when a committed one is stale)."""
+    """Regenerate every FMU of fmus/ and the systems' coupling descriptions (or, with --check,
+    fail when a committed one is stale)."""
     from .fmu.check import stale_fmus
-    from .models.fmus import ALL
+    from .models.fmus import ALL, PARTITIONS, coupling_text
 
     out = writable_folder(args.out)
     if args.check:
-        stale = stale_fmus(ALL.values(), out)
+        stale = [(f"{name}.fmu", reason) for name, reason in stale_fmus(ALL.values(), out)]
+        for system in PARTITIONS:
+            path = out / f"{system}.json"
+            if not path.exists() or path.read_text() != coupling_text(system, out):
+                stale.append((path.name, "differs from the system's model" if path.exists() else "missing"))
         for name, reason in stale:
-            print(f"{out / (name + '.fmu')}: {reason}", file=sys.stderr)
+            print(f"{out / name}: {reason}", file=sys.stderr)
         if stale:
-            raise SystemExit(f"pvard-cosim build --check: {len(stale)} stale FMU(s); run `pvard-cosim build`")
-        print(f"{len(ALL)} FMUs in {out} are up to date")
+            raise SystemExit(f"pvard-cosim build --check: {len(stale)} stale file(s); run `pvard-cosim build`")
+        print(f"{len(ALL)} FMUs and {len(PARTITIONS)} coupling descriptions in {out} are up to date")
         return
-    from .fmu import build
+    from .fmu.build import build
 
     for spec in ALL.values():
         print(build(spec, out, cross=args.cross))
+    for system in PARTITIONS:
+        path = out / f"{system}.json"
+        path.write_text(coupling_text(system, out))
+        print(path)
 
 
 def _assignment(text):
@@ -182,16 +195,29 @@ def cmd_simulate(args):
     try:
         if args.reference:
             result = reference.solve(args.system, stop_time=args.stop_time, parameters=parameters)
-        else:
+        else:  # a DataFrame only to draw: pandas' import is most of a short run's start
             result = cosimulate(args.system, master=args.master, step=args.step, stop_time=args.stop_time,
-                                parameters=parameters, tolerance=args.tolerance)
+                                parameters=parameters, tolerance=args.tolerance, as_frame=args.plot)
     except Interrupted as stopped:  # keep what was done
-        stopped.result.to_csv(out, index=False)
+        write_csv(stopped.result, out)
         raise Interrupted(f"{stopped}; the rows up to then are in {out}", stopped.result) from None
-    result.to_csv(out, index=False)
+    write_csv(result, out)
     print(out)
     if args.plot:
+        from . import plots  # matplotlib, loaded only by a verb that draws
+
         print(plots.time_series(result, out.with_suffix(".png"), f"{args.system} {parameters or ''}"))
+
+
+def write_csv(result, path):
+    """A DataFrame or a structured array (``as_frame=False``) as CSV, one header row of names."""
+    if hasattr(result, "to_csv"):
+        result.to_csv(path, index=False)
+        return
+    with open(path, "w", newline="") as file:
+        rows = csv.writer(file)
+        rows.writerow(result.dtype.names)
+        rows.writerows(result.tolist())
 
 
 def cmd_validate(args):
@@ -215,6 +241,7 @@ def cmd_validate(args):
 def cmd_sweep(args):
     """A sweep from a TOML configuration: results CSV (resumable) and the study-style figure. With
     a list of systems, each is swept over the same grid into its own CSV, and drawn together."""
+    from . import plots  # matplotlib, loaded only by a verb that draws
     import pandas as pd
 
     from . import sweep
@@ -250,6 +277,7 @@ def cmd_map(args):
     """Operating map: where the stack goes flat, lifts off, exceeds the tool's stroke, or the bit
     force goes negative, over a grid of two parameters. Against rpm, each row also gets a point
     at its natural frequency: the resonance (a few rpm wide at zeta / 3) falls between grid points."""
+    from . import plots  # matplotlib, loaded only by a verb that draws
     import numpy as np
 
     from . import sweep
@@ -275,6 +303,7 @@ def cmd_map(args):
 
 def cmd_response(args):
     """Every periodic orbit over a speed range, its stability, the folds and the jumps."""
+    from . import plots  # matplotlib, loaded only by a verb that draws
     from .orbits import frequency_response
 
     parameters = dict(args.set or [])
@@ -330,6 +359,7 @@ def _setting(text):
 
 def cmd_advise(args):
     """The best tool settings for a speed range or a rig's speeds, judged at the rig's tolerances."""
+    from . import plots  # matplotlib, loaded only by a verb that draws
     from .advise import DEFINITION, SETTINGS, advise
 
     out = writable_folder(args.out)
@@ -390,7 +420,7 @@ def build_parser():
     build.set_defaults(run=cmd_build)
 
     from .master import DEFAULT, MASTERS
-    from .sweep import ENGINES
+    from .engines import SWEEP as ENGINES
 
     simulate = verbs.add_parser("simulate", help="co-simulate a system's component FMUs into a CSV")
     simulate.add_argument("system", choices=["RigidSDS", "CompliantSDS", "CompliantLDS"])
@@ -438,7 +468,7 @@ def build_parser():
     operating.add_argument("--out", default="maps")
     operating.set_defaults(run=cmd_map)
 
-    from .orbits import ENGINES as ORBIT_ENGINES
+    from .engines import ORBITS as ORBIT_ENGINES
 
     response = verbs.add_parser("response", help="every periodic orbit over a speed range: branches, stability, folds")
     response.add_argument("system", choices=["RigidSDS", "CompliantSDS", "CompliantLDS"])

@@ -2,7 +2,7 @@
 reference, sweeps, maps, the CLI, TOML files), so that a bad value is refused before any work
 with the same message everywhere: the parameter's name, the value and the allowed range.
 
-A system's parameters are the ones its model declares (the FMUs' variables): top-level names
+A system's parameters are the ones its system FMU declares: top-level names
 (``I``, ``zeta``, ``rpm``, ...) and the paths of its components' parameters (``top.s_start``,
 ``drill.formation.c``). A value must be a real number (``True`` and ``"20"`` are not), finite,
 whole where the model says Integer, inside the declared range, and the physics must hold it
@@ -35,18 +35,19 @@ class Declared:
 
 @lru_cache(maxsize=None)
 def declared(system):
-    """``{name: Declared}`` of ``system``: its top-level parameters first, then its components'."""
-    from .blocks import flatten
-    from .master.coupling import system_model
+    """``{name: Declared}`` of ``system``: its top-level parameters first, then its components',
+    as its system FMU declares them (the strict lower bounds from its coupling description)."""
+    from .master.coupling import FMUS, description, model_variables
 
-    root = system_model(system)[0]
-    flat = flatten(root)
-    found = [q for s, q in flat.quantities.items() if flat.kinds[s] == "parameter"]
-    found.sort(key=lambda q: q.owner is not root)
-    return {(q.name if q.owner is root else q.path):
-            Declared(q.name if q.owner is root else q.path, bool(q.integer),
-                     -math.inf if q.min is None else float(q.min), math.inf if q.max is None else float(q.max),
-                     bool(q.min_open), q.unit) for q in found}
+    coupling = description(system)
+    variables = model_variables(FMUS / f"{system}.fmu")
+    strict = set(coupling["strict"])
+    found = {}
+    for name in coupling["parameters"]:
+        v = variables[name]
+        found[name] = Declared(name, v.type == "Integer", -math.inf if v.min is None else float(v.min),
+                               math.inf if v.max is None else float(v.max), name in strict, v.unit or "1")
+    return found
 
 
 def top_level(system):

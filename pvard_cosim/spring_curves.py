@@ -9,7 +9,6 @@ their strongest friction is overlaid (docs/friction.md).
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
 from .physics import SPRINGS, DiscSpring, SpringStack
 from .physics.friction import ENERGY, STUDY
@@ -26,6 +25,8 @@ class Panel:
 
 def curve_table(stack, points=CURVE_POINTS):
     """Deflection from 0 to flat, with the loading and unloading loads."""
+    import pandas as pd  # here: the command line reads this module's figure numbers without pandas
+
     deflection = np.linspace(0.0, stack.stroke, points)
     return pd.DataFrame({
         "deflection_mm": deflection / MM,
@@ -35,6 +36,8 @@ def curve_table(stack, points=CURVE_POINTS):
 
 
 def panels_table(panels):
+    import pandas as pd
+
     frames = []
     for panel in panels:
         for label, stack in panel.stacks:

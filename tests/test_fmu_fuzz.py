@@ -28,7 +28,7 @@ from fmpy.logging import addLoggerProxy
 if __name__ == "__main__":  # the driver subprocess needs fmpy only
     ALL = {}
 else:
-    from pvard_cosim.fmu import build
+    from pvard_cosim.fmu.build import build
     from pvard_cosim.models.fmus import ALL
     from test_sanitizers import SANITIZE, libasan
 

@@ -15,7 +15,7 @@ from fmpy.validation import validate_fmu
 
 from fmu_helpers import COMPONENT_FMUS, FMUS, SYSTEM_FMUS, fmu_path
 from pvard_cosim.cli import main
-from pvard_cosim.fmu import build
+from pvard_cosim.fmu.build import build
 from pvard_cosim.models.fmus import ALL
 from pvard_cosim.models.systems import SDS_SPRING
 from pvard_cosim.modes import periodic_start
@@ -241,9 +241,15 @@ def test_build_check_passes_on_the_committed_fmus_and_catches_a_stale_one(tmp_pa
         for item in original.infolist():
             data = original.read(item)
             edited.writestr(item, data.replace(b"rotary speed", b"spin") if item.filename == "modelDescription.xml" else data)
-    with pytest.raises(SystemExit, match="1 stale FMU"):
+    with pytest.raises(SystemExit, match="1 stale file"):
         main(["build", "--check", "--out", str(stale)])
     assert "BitRock.fmu: differs in modelDescription.xml" in capsys.readouterr().err
+    shutil.copy(FMUS / "BitRock.fmu", stale / "BitRock.fmu")
+    coupling = stale / "CompliantSDS.json"
+    coupling.write_text(coupling.read_text().replace('"sign": -1.0', '"sign": 1.0', 1))
+    with pytest.raises(SystemExit, match="1 stale file"):
+        main(["build", "--check", "--out", str(stale)])
+    assert "CompliantSDS.json: differs from the system's model" in capsys.readouterr().err
 
 
 def test_regularised_friction_traces_the_chapter_5_hysteresis_loop():

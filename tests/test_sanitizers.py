@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from pvard_cosim.fmu import build
+from pvard_cosim.fmu.build import build
 from pvard_cosim.fmu.build import RUNTIME
 from pvard_cosim.models.fmus import ALL
 

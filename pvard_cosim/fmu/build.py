@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from ..archives import ZIP_DATE
 from ..blocks import causalize, flatten
 from .codegen import finish_config, generate
 from .description import model_description
@@ -22,7 +23,6 @@ from .variables import variable_table
 
 RUNTIME = resources.files("pvard_cosim.fmu") / "runtime"
 GUID_NAMESPACE = uuid.UUID("7d3c5f0e-8a1b-4c2d-9e6f-0a1b2c3d4e5f")
-ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra"]
 # FMI platform folder -> zig targets (several: one universal library) and library suffix. With
 # zig, linux64 links against glibc 2.17 (RHEL 7, manylinux2014): gcc here would tie it to this

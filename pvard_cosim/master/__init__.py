@@ -6,8 +6,6 @@
 import warnings
 
 import numpy as np
-import pandas as pd
-import sympy as sp
 
 from ..interrupted import Interrupted
 from ..parameters import check, check_run, check_time
@@ -19,7 +17,7 @@ from .ssp import export_ssp
 
 
 def cosimulate(system, *, master=DEFAULT, step=None, stop_time, parameters=None, tolerance=None,
-               extrapolation=None, output_interval=None, until=None, every=None):
+               extrapolation=None, output_interval=None, until=None, every=None, as_frame=True):
     """Co-simulate ``system``'s component FMUs; a DataFrame with ``time``, the system outputs
     (``x_top``, ``delta_stack``, ``F_bit``, ...: the names and meaning of the system FMU) and,
     cumulative from t = 0 [J], ``energy_residual`` (the coupling's energy residual: zero for a
@@ -29,33 +27,38 @@ def cosimulate(system, *, master=DEFAULT, step=None, stop_time, parameters=None,
     (counters: steps, rejected, passes, jacobians, do_steps per FMU, wall_time). With
     ``until(frame) -> bool``, checked every ``every`` seconds of simulated time, the run ends at
     the first check that returns true (or at ``stop_time``). A run that blows up, does not
-    converge, or whose coupling creates energy no source explains raises :class:`Diverged`."""
+    converge, or whose coupling creates energy no source explains raises :class:`Diverged`.
+    ``as_frame=False``: the same columns as a NumPy structured array, as ``fmpy.simulate_fmu``
+    returns its result (no attrs; pandas is not imported)."""
     kind = master_class(master)
     check_run(stop_time, output_interval, step or kind.default_step)
     return _run(kind, plan(system, check(system, parameters)), step, tolerance, extrapolation, output_interval, stop_time, until,
-                every, master)
+                every, master, as_frame)
 
 
-def simulate_system_fmu(system, *, stop_time, parameters=None, output_interval=1e-3, until=None, every=None):
+def simulate_system_fmu(system, *, stop_time, parameters=None, output_interval=1e-3, until=None, every=None,
+                        as_frame=True):
     """The system FMU alone, stepped at ``output_interval`` by the same compiled loop as
     :func:`cosimulate` (its RODAS4 integrates across the steps): the physical floor of the
     co-simulation, same frame and checks. ``parameters``: the system FMU's names."""
     check_run(stop_time, output_interval)
     return _run(master_class(DEFAULT), system_plan(system, check(system, parameters)), output_interval, None, None, None, stop_time,
-                until, every, "system FMU")
+                until, every, "system FMU", as_frame)
 
 
-def _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, name):
+def _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, name, as_frame):
     if until is not None:
         check_time("every", every)
     runner = kind(the_plan, step, tolerance, extrapolation, output_interval)
-    frame_of = _frames(the_plan, runner)
-    times, records = runner.run(stop_time, until and (lambda t, r: until(frame_of(t, r))), every)
-    result = frame_of(times, records)
+    columns_of = _columns(the_plan, runner)
+    table = _frame if as_frame else _structured
+    times, records = runner.run(stop_time, until and (lambda t, r: until(table(columns_of(t, r)))), every)
+    result = table(columns_of(times, records))
     if runner.interrupted:
         raise Interrupted(f"{the_plan.system}: interrupted at t = {times[-1]:g} s of {stop_time:g} s", result)
     share = runner.energies.share(records) if runner.coupled.bonds else 0.0
-    result.attrs["master"] = {"name": name, "step": runner.step, "tolerance": runner.tolerance,
+    attrs = result.attrs if as_frame else {}
+    attrs["master"] = {"name": name, "step": runner.step, "tolerance": runner.tolerance,
                               "output_interval": runner.output_interval, "extrapolation": runner.extrapolation,
                               "energy_error": share, **runner.counters()}
     if share > ENERGY_TOLERANCE:
@@ -66,23 +69,36 @@ def _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_t
     return result
 
 
-def _frames(the_plan, runner):
-    """A function of (times, records) -> the DataFrame of the system outputs and the energies."""
+def _columns(the_plan, runner):
+    """A function of (times, records) -> {name: column} of the system outputs and the energies."""
     recorded = runner.coupled.recorded
-    functions = {}
-    for name, (expression, sources) in the_plan.outputs.items():
-        symbols = list(sources)
-        columns = [recorded.index(sources[s]) for s in symbols]
-        functions[name] = (sp.lambdify(symbols, expression, "numpy"), columns)
+    combinations = {name: (constant, [(recorded.index(source), c) for source, c in terms.items()])
+                    for name, (constant, terms) in the_plan.outputs.items()}
 
-    def frame_of(times, records):
+    def columns_of(times, records):
         columns = {"time": times}
-        for name, (function, indices) in functions.items():
-            columns[name] = np.broadcast_to(function(*[records[:, k] for k in indices]), times.shape).astype(float)
+        for name, (constant, terms) in combinations.items():
+            column = np.full(times.shape, float(constant))
+            for index, coefficient in terms:
+                column += coefficient * records[:, index]
+            columns[name] = column
         if runner.coupled.bonds:
             columns.update(runner.energies.columns(records))
-        return pd.DataFrame(columns)
-    return frame_of
+        return columns
+    return columns_of
+
+
+def _frame(columns):
+    import pandas as pd  # here: a run that asks for no DataFrame does not pay pandas' import
+
+    return pd.DataFrame(columns)
+
+
+def _structured(columns):
+    array = np.empty(len(columns["time"]), dtype=[(name, float) for name in columns])
+    for name, column in columns.items():
+        array[name] = column
+    return array
 
 
 __all__ = ["cosimulate", "simulate_system_fmu", "Diverged", "export_ssp", "Master", "MASTERS", "plan"]

@@ -33,7 +33,7 @@ class Coupled:
         inputs = {c: [l.input for l in self.links if l.target == c] for c in self.children}
         self.output_names = [(c, n) for c in self.children for n in outputs[c]]
         self.input_names = [(c, n) for c in self.children for n in inputs[c]]
-        self.recorded = sorted({source for _, sources in plan.outputs.values() for source in sources.values()})
+        self.recorded = sorted({source for _, terms in plan.outputs.values() for source in terms})
         recorded = {c: [n for cc, n in self.recorded if cc == c] for c in self.children}
         self.recorded = [(c, n) for c in self.children for n in recorded[c]]  # in the loop's order
         self.bonds = sorted({l.bond for l in self.links})

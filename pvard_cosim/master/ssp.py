@@ -9,7 +9,7 @@ import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from ..fmu.build import ZIP_DATE
+from ..archives import ZIP_DATE
 from ..fmu.description import BASE_UNITS
 from ..parameters import check, check_run
 from .coupling import plan

@@ -13,10 +13,11 @@ import math
 import numpy as np
 import pandas as pd
 
+from ..engines import ORBITS
 from ..parameters import check
 from ..reference.systems import DEFAULTS, start_names
 
-ENGINES = ("fmu", "reference")
+ENGINES = ORBITS
 # Integrator tolerances of a period map: its round-off must stay well below the finite-difference
 # steps of the monodromy matrix (1e-6 of the state's scale) and the orbit's residual (1e-8).
 RTOL = {"fmu": 1e-8, "reference": 1e-9}

@@ -21,7 +21,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .backend import NUMPY
 
@@ -40,7 +39,7 @@ class FrictionGeometry:
         # eq. xvi: tan(phi) = (H - t cos phi) / (r2 - r1 - t sin phi); the residual is negative at
         # phi = 0 (H > t) and positive near pi/2 (width > t), so the root is bracketed.
         residual = lambda phi: math.tan(phi) * (width - t * math.sin(phi)) - (H - t * math.cos(phi))
-        phi = brentq(residual, 0.0, math.pi / 2 - 1e-9, xtol=1e-15)
+        phi = _bisect(residual, 0.0, math.pi / 2 - 1e-9)
         theta = math.atan(H / (width - 2 * t * math.sin(phi)))  # eq. xix
         # eq. xviii (Table 3 misprints "2 tan(phi)" for "2 t sin(phi)")
         edge = (t / math.tan(theta - phi) - width + 2 * t * math.sin(phi)) / 2
@@ -49,6 +48,19 @@ class FrictionGeometry:
     def spring_angle(self, deflection):
         """phi' (Table 5): the instantaneous angle, phi at rest, 0 at the end of the travel."""
         return self.phi * (1 - deflection / self.travel)
+
+
+def _bisect(f, low, high):
+    """The root of ``f`` bracketed by [low, high] (f(low) < 0 < f(high)), to adjacent floats.
+    Plain bisection: no scipy.optimize to import for a geometry that every run's check builds."""
+    while True:
+        middle = (low + high) / 2
+        if not low < middle < high:
+            return middle
+        value = f(middle)
+        if value == 0:
+            return middle
+        low, high = (middle, high) if value < 0 else (low, middle)
 
 
 ENERGY, STUDY = 0, 1  # the friction laws, by their number (the FMUs' Integer friction_law)

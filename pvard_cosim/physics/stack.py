@@ -2,7 +2,6 @@
 with the friction hysteresis of chapter 5 (eq. xxi-xxv)."""
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from .backend import NUMPY, SCALAR
 from .checks import check_count, check_positive, check_range
@@ -127,6 +126,8 @@ class SpringStack:
         k = int(np.argmax(self.load(grid, direction)))
         if k == len(grid) - 1:
             return stroke, float(self.load(stroke, direction))
+        from scipy.optimize import minimize_scalar  # here: scipy.optimize takes longer to import than a short run
+
         best = minimize_scalar(lambda x: -self.load(x, direction), bounds=(grid[max(k - 1, 0)], grid[k + 1]),
                                method="bounded", options={"xatol": stroke * 1e-12})
         return float(best.x), float(-best.fun)

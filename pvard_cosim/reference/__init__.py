@@ -2,8 +2,6 @@
 the analytic Jacobian, tight tolerances, and a restart at every kink (stack lift-off and flat)."""
 
 import numpy as np
-import pandas as pd
-from scipy.integrate import solve_ivp
 
 from ..interrupted import Interrupted
 from ..parameters import check_run, check_time
@@ -22,6 +20,8 @@ def solve(system, *, stop_time, parameters=None, output_interval=1e-3, rtol=RTOL
     The number of kinks crossed is ``result.attrs["events"]``. With ``until(frame) -> bool``,
     checked every ``every`` seconds, the run ends at the first check that returns true.
     """
+    import pandas as pd  # here: every run's parameter check builds a reference model, and needs no pandas
+
     stop_time, output_interval, _ = check_run(stop_time, output_interval)
     if until is not None:
         check_time("every", every)
@@ -48,6 +48,8 @@ def solve(system, *, stop_time, parameters=None, output_interval=1e-3, rtol=RTOL
 
 def _integrate(system, model, stop_time, check, every, until, options, sample, rows):
     """From the start state to ``stop_time`` or the first true ``until``, kink by kink (:func:`integrate`)."""
+    import pandas as pd
+
     t, y, events = 0.0, model.start.copy(), 0
     sides = model.sides_at(t, y)
     while t < stop_time:
@@ -68,6 +70,8 @@ def segment(system, model, t, end, y, sides, options, sample=None):
     state leave its side by more than round-off from where it starts, so a located crossing
     that lands a hair short of the kink is not found again, and a graze that turns straight back
     is. Returns (t, y, sides, kinks crossed)."""
+    from scipy.integrate import solve_ivp  # here: checking a run's parameters builds the model, never integrates
+
     crossed = 0
     while t < end:
         model.switch(sides)

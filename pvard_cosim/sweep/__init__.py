@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 from fmpy.fmi1 import FMICallException
 
+from ..engines import SWEEP
 from ..master.algorithms import DEFAULT as MASTER
 from ..modes import modes, periodic_start
 from ..interrupted import Interrupted
@@ -27,7 +28,7 @@ from .metrics import CYCLES_SETTLED, METRICS, persistence, settled_time, steady_
 from .duty import disc_duty
 from .store import FLAGS, Store, key
 
-ENGINES = ("cosimulation", "fmu", "reference")  # component FMUs co-simulated, the system FMU, the reference ODE
+ENGINES = SWEEP
 STARTS = ("periodic", "rest")  # on the linearised periodic response, or at static equilibrium
 MAX_TIME = 40.0  # s, or the revolutions the settle rule needs: a point not settled by then is unsettled
 STATIC_TIME = 1.0  # s: an unexcited point stays at its static equilibrium; this long shows it

@@ -1,0 +1,74 @@
+"""Running needs the FMUs and their coupling descriptions, not the models that built them: a fresh
+process that co-simulates imports no sympy (nor matplotlib, nor pandas where it asks for no
+DataFrame), and gets the same numbers as the process that built the plan."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pvard_cosim import cosimulate
+from pvard_cosim.master.coupling import FMUS, plan
+
+BUILD_TIME = ("sympy", "networkx", "matplotlib")
+
+
+def fresh(code):
+    """The modules of ``BUILD_TIME`` and pandas that ``code`` imported, run in a new interpreter."""
+    probe = f"{code}\nimport sys, json; print(json.dumps([m for m in {BUILD_TIME + ('pandas',)!r} if m in sys.modules]))"
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    return set(json.loads(done.stdout.splitlines()[-1]))
+
+
+def test_a_first_cosimulation_imports_nothing_the_build_needs():
+    assert fresh("import pvard_cosim; pvard_cosim.cosimulate('CompliantLDS', stop_time=0.05)") == {"pandas"}
+
+
+def test_a_run_that_asks_for_no_dataframe_imports_no_pandas_and_gives_the_same_columns():
+    assert fresh("import pvard_cosim; pvard_cosim.cosimulate('CompliantSDS', stop_time=0.05, as_frame=False)") == set()
+    frame = cosimulate("CompliantSDS", stop_time=0.05)
+    array = cosimulate("CompliantSDS", stop_time=0.05, as_frame=False)
+    assert list(array.dtype.names) == list(frame.columns)
+    for name in frame.columns:
+        np.testing.assert_array_equal(array[name], frame[name].to_numpy())
+
+
+def test_the_command_line_simulates_without_sympy_matplotlib_or_pandas(tmp_path):
+    out = tmp_path / "run.csv"
+    code = f"from pvard_cosim.cli import main; main(['simulate', 'CompliantSDS', '--stop-time', '0.05', '--out', {str(out)!r}])"
+    assert fresh(code) == set()
+    with open(out, newline="") as file:
+        rows = list(csv.reader(file))
+    frame = cosimulate("CompliantSDS", stop_time=0.05)
+    assert rows[0] == list(frame.columns)
+    np.testing.assert_array_equal(np.array(rows[1:], dtype=float), frame.to_numpy())
+
+
+def test_checking_parameters_reads_the_declarations_of_the_system_fmu():
+    from fmpy import read_model_description
+
+    from pvard_cosim.parameters import check_value, declared
+
+    variables = {v.name: v for v in read_model_description(str(FMUS / "CompliantSDS.fmu")).modelVariables}
+    for name, spec in declared("CompliantSDS").items():
+        v = variables[name]
+        assert v.causality == "parameter" and spec.integer == (v.type == "Integer"), name
+        assert spec.low == (float(v.min) if v.min is not None else -np.inf), name
+    # a strict lower bound (a mass) is refused at the bound, an inclusive one (zeta) is not
+    with pytest.raises(ValueError, match=r"drill.lower.m = 0 is outside the allowed range \(0, inf\)"):
+        check_value("CompliantSDS", "drill.lower.m", 0.0)
+    assert check_value("CompliantSDS", "zeta", 0.0) == 0.0
+
+
+def test_a_component_parameter_follows_the_system_parameters_it_is_bound_to():
+    # the p-VARD carries the top drive's weight (chapter 4.2.1: the mechanism, and each plate)
+    from pvard_cosim.physics.rig import WOB_INTERCEPT, WOB_PER_PLATE
+
+    weight = {plates: plan("CompliantSDS", {"plates": plates}).parameters["pvard"]["static_load"] for plates in (0, 2)}
+    assert weight[0] == pytest.approx(WOB_INTERCEPT) and weight[2] - weight[0] == pytest.approx(2 * WOB_PER_PLATE)
+    offset = plan("CompliantSDS", {"top.s_start": 1e-3, "drill.lower.s_start": 3e-3}).parameters["pvard"]["s_rel_offset"]
+    assert offset == pytest.approx(2e-3)

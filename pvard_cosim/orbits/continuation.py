@@ -170,13 +170,15 @@ class Continuation:
             u, f, revolution = trial, trial_f, trial_revolution
         return None
 
-    def follow(self, first, ds=1.0, bounds=True):
+    def follow(self, first, ds=1.0, bounds=True, max_points=None):
         """The branch from ``first`` (a :class:`Point`) until it leaves [low, high] (ending on the
-        bound), turns back to where it began, or the step falls below what can be followed."""
+        bound), holds ``max_points`` orbits (default: the continuation's), or the step falls
+        below what can be followed."""
         branch = Branch([first])
         point, ds_min = first, 1e-4
         ds_max = self.max_rpm_step / self.unit * 4
-        while len(branch.points) < self.max_points:
+        max_points = self.max_points if max_points is None else max_points
+        while len(branch.points) < max_points:
             rpm_step = abs(ds * point.tangent[-1]) * self.unit
             if rpm_step > self.max_rpm_step:
                 ds = ds * self.max_rpm_step / rpm_step
@@ -208,5 +210,5 @@ class Continuation:
             point = candidate
             factor = math.sqrt(DEVIATION / max(self.deviation(branch.points[-2], orbit, ds), 1e-12))
             ds = min(ds * min(GROW, max(SHRINK, factor)), ds_max)
-        branch.ended = f"stopped after {self.max_points} orbits"
+        branch.ended = f"stopped after {max_points} orbits"
         return branch

@@ -21,7 +21,7 @@ from ..parameters import check, check_speed_range
 from ..reference.systems import DEFAULTS
 from ..sweep.duty import disc_duty
 from ..sweep.metrics import window_metrics
-from .continuation import Continuation
+from .continuation import Branch, Continuation
 from .maps import ENGINES, period_map
 from .shooting import NotConverged, linear_monodromy, linear_start, shoot
 
@@ -48,7 +48,8 @@ def frequency_response(system, rpm=(200.0, 400.0), parameters=None, engine="fmu"
     its folds), ``ended`` (why each continuation stopped), ``covered`` (the speeds the branches
     span: a continuation from the low end that turns back or stops is met by one from the high
     end), ``cost``. ``engine``: "fmu" (the
-    system FMU) or "reference" (the reference ODE)."""
+    system FMU) or "reference" (the reference ODE). ``max_points``: the orbits one continuation
+    follows at most; the branches the up- and down-sweeps land on share as many between them."""
     started = clock.perf_counter()
     low, high = check_speed_range(rpm)
     if engine not in ENGINES:
@@ -140,6 +141,10 @@ class Response:
         self.system, self.parameters, self.map, self.continuation = system, parameters, pmap, continuation
         self.branches = branches
         self.landings = []
+        # The up- and down-sweeps continue the branches they land on that no continuation found:
+        # all of them together get as many orbits as one continuation (impacting orbits, where
+        # the stack goes flat, are followed in small steps and would otherwise cost the most).
+        self.path_budget = continuation.max_points
         self.update()
 
     def update(self):
@@ -236,7 +241,13 @@ class Response:
             return nearest[0]
         c = self.continuation
         for upward in (True, False):
-            self.branches.append(c.follow(c.start(orbit, upward=upward)))
+            if self.path_budget < 2:
+                self.branches.append(Branch([c.start(orbit, upward=upward)], "the sweeps' budget of "
+                                            f"{c.max_points} orbits is spent"))
+                continue
+            branch = c.follow(c.start(orbit, upward=upward), max_points=self.path_budget)
+            self.path_budget -= len(branch.points)
+            self.branches.append(branch)
         self.update()
         nearest = min(self.stable_at(rpm), key=lambda h: abs(h[1] - a), default=None)
         return nearest[0] if nearest is not None and abs(nearest[1] - a) <= SAME * a else None

@@ -191,13 +191,20 @@ def cmd_simulate(args):
     from . import cosimulate, reference
 
     parameters = dict(args.set or [])
+    ssp = args.system not in SYSTEMS
+    if ssp and args.reference:
+        raise ValueError(f"--reference solves one of {', '.join(SYSTEMS)}; an SSP has no reference ODE")
+    if not ssp and args.output:
+        raise ValueError(f"--output names the variables to record of an SSP; {args.system}'s outputs are fixed")
+    stop_time = args.stop_time if args.stop_time is not None or ssp else DEFAULT_STOP_TIME
     out = writable_file(args.out)
     try:
         if args.reference:
-            result = reference.solve(args.system, stop_time=args.stop_time, parameters=parameters)
+            result = reference.solve(args.system, stop_time=stop_time, parameters=parameters)
         else:  # a DataFrame only to draw: pandas' import is most of a short run's start
-            result = cosimulate(args.system, master=args.master, step=args.step, stop_time=args.stop_time,
-                                parameters=parameters, tolerance=args.tolerance, as_frame=args.plot)
+            result = cosimulate(args.system, master=args.master, step=args.step, stop_time=stop_time,
+                                parameters=parameters, tolerance=args.tolerance, as_frame=args.plot,
+                                output=args.output)
     except Interrupted as stopped:  # keep what was done
         write_csv(stopped.result, out)
         raise Interrupted(f"{stopped}; the rows up to then are in {out}", stopped.result) from None
@@ -207,6 +214,16 @@ def cmd_simulate(args):
         from . import plots  # matplotlib, loaded only by a verb that draws
 
         print(plots.time_series(result, out.with_suffix(".png"), f"{args.system} {parameters or ''}"))
+
+
+SYSTEMS = ("RigidSDS", "CompliantSDS", "CompliantLDS")
+DEFAULT_STOP_TIME = 5.0  # s, of a system's run
+
+
+def _system_or_ssp(text):
+    if text in SYSTEMS or text.lower().endswith((".ssp", ".ssd")):
+        return text
+    raise argparse.ArgumentTypeError(f"{text!r} is not one of {', '.join(SYSTEMS)} nor an .ssp or .ssd file")
 
 
 def write_csv(result, path):
@@ -422,13 +439,18 @@ def build_parser():
     from .master import DEFAULT, MASTERS
     from .engines import SWEEP as ENGINES
 
-    simulate = verbs.add_parser("simulate", help="co-simulate a system's component FMUs into a CSV")
-    simulate.add_argument("system", choices=["RigidSDS", "CompliantSDS", "CompliantLDS"])
+    simulate = verbs.add_parser("simulate", help="co-simulate a system's component FMUs, or an SSP file, into a CSV")
+    simulate.add_argument("system", type=_system_or_ssp, metavar="SYSTEM",
+                          help=f"{', '.join(SYSTEMS)}, or the path of an SSP file (.ssp, or a SystemStructure.ssd)")
     simulate.add_argument("--master", choices=list(MASTERS), default=DEFAULT, help=f"(default {DEFAULT})")
-    simulate.add_argument("--step", type=float, help="communication step [s] (default: the master's, 1e-3)")
-    simulate.add_argument("--stop-time", type=float, default=5.0, help="[s] (default 5)")
+    simulate.add_argument("--step", type=float, help="communication step [s] (default: the SSP's annotation, else the "
+                          "master's, 1e-3)")
+    simulate.add_argument("--stop-time", type=float, help="[s] (default: an SSP's DefaultExperiment, else 5)")
     simulate.add_argument("--tolerance", type=float, help="of the ijcsa master's coupling (default 1e-5)")
-    simulate.add_argument("--set", type=_assignment, action="append", metavar="NAME=VALUE", help="a parameter")
+    simulate.add_argument("--set", type=_assignment, action="append", metavar="NAME=VALUE",
+                          help="a parameter (of an SSP: component.variable)")
+    simulate.add_argument("--output", action="append", metavar="COMPONENT.VARIABLE",
+                          help="of an SSP: a variable to record (repeat; default: every connector it declares)")
     simulate.add_argument("--reference", action="store_true", help="solve the reference ODE instead")
     simulate.add_argument("--out", default="simulation.csv")
     simulate.add_argument("--plot", action="store_true", help="also a PNG beside the CSV")

@@ -33,6 +33,12 @@ class Declared:
         return f"{'(' if self.low_open else '['}{self.low:g}, {self.high:g}{')' if math.isinf(self.high) else ']'}"
 
 
+def declaration(name, variable, strict=False):
+    """The :class:`Declared` of an FMU's ScalarVariable (fmpy's), under ``name``."""
+    return Declared(name, variable.type == "Integer", -math.inf if variable.min is None else float(variable.min),
+                    math.inf if variable.max is None else float(variable.max), strict, variable.unit or "1")
+
+
 @lru_cache(maxsize=None)
 def declared(system):
     """``{name: Declared}`` of ``system``: its top-level parameters first, then its components',
@@ -42,12 +48,7 @@ def declared(system):
     coupling = description(system)
     variables = model_variables(FMUS / f"{system}.fmu")
     strict = set(coupling["strict"])
-    found = {}
-    for name in coupling["parameters"]:
-        v = variables[name]
-        found[name] = Declared(name, v.type == "Integer", -math.inf if v.min is None else float(v.min),
-                               math.inf if v.max is None else float(v.max), name in strict, v.unit or "1")
-    return found
+    return {name: declaration(name, variables[name], name in strict) for name in coupling["parameters"]}
 
 
 def top_level(system):
@@ -60,7 +61,13 @@ def check_value(system, name, value):
     if name not in known:
         raise ValueError(f"{system} has no parameter {name!r}; it has {', '.join(top_level(system))} "
                          "(and the paths of its components' parameters, e.g. top.s_start)")
-    spec = known[name]
+    return check_declared(known[name], value)
+
+
+def check_declared(spec, value):
+    """``value`` as the declaration ``spec`` takes it: a real number (int for an Integer), finite,
+    inside the declared range; or ValueError naming it."""
+    name = spec.name
     kind = "a whole number" if spec.integer else "a number"
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"{name} = {value!r} must be {kind} in {spec.range()}")

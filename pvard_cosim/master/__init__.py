@@ -13,11 +13,15 @@ from .algorithms import DEFAULT, MASTERS, Master, master_class
 from .coupled import Diverged
 from .energy import ENERGY_TOLERANCE
 from .coupling import plan, system_plan
+from .replace import replaced
 from .ssp import export_ssp
+from .ssp_reader import SSPError, is_ssp, plan_of
+from .ssp_reader import read as read_ssp
 
 
-def cosimulate(system, *, master=DEFAULT, step=None, stop_time, parameters=None, tolerance=None,
-               extrapolation=None, output_interval=None, until=None, every=None, as_frame=True):
+def cosimulate(system, *, master=DEFAULT, step=None, stop_time=None, parameters=None, tolerance=None,
+               extrapolation=None, output_interval=None, until=None, every=None, as_frame=True, output=None,
+               replace=None):
     """Co-simulate ``system``'s component FMUs; a DataFrame with ``time``, the system outputs
     (``x_top``, ``delta_stack``, ``F_bit``, ...: the names and meaning of the system FMU) and,
     cumulative from t = 0 [J], ``energy_residual`` (the coupling's energy residual: zero for a
@@ -29,11 +33,39 @@ def cosimulate(system, *, master=DEFAULT, step=None, stop_time, parameters=None,
     the first check that returns true (or at ``stop_time``). A run that blows up, does not
     converge, or whose coupling creates energy no source explains raises :class:`Diverged`.
     ``as_frame=False``: the same columns as a NumPy structured array, as ``fmpy.simulate_fmu``
-    returns its result (no attrs; pandas is not imported)."""
+    returns its result (no attrs; pandas is not imported).
+
+    ``system`` may also be the path of an SSP archive or a SystemStructure.ssd (any tool's, SSP
+    1.0 or 2.0): ``parameters`` are then ``component.variable`` names over the file's bindings,
+    ``output`` the variables to record (default: every connector the file declares), and
+    ``stop_time`` and ``step`` default to its DefaultExperiment and step annotation.
+
+    ``replace={"rock": "my_rock.fmu"}`` couples a user's FMU in place of one of the system's
+    components (``{"rock": ("my_rock.fmu", {"flange.v": "v_out"})}`` where its names differ):
+    what it lacks of the interface is refused before the run; the system's parameter values it
+    has no parameter for are not set, and a warning says which."""
     kind = master_class(master)
+    if is_ssp(system):
+        if replace:
+            raise ValueError("replace swaps a component of one of our systems; in an SSP, name your FMU in the file")
+        described = read_ssp(system)
+        stop_time = described.stop_time if stop_time is None else stop_time
+        if stop_time is None:
+            raise ValueError(f"{system}: the file gives no stopTime: pass stop_time")
+        step = described.step if step is None else step
+        check_run(stop_time, output_interval, step or kind.default_step)
+        the_plan = plan_of(described, parameters, output)
+        return _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, master,
+                    as_frame, described.notes)
+    if output is not None:
+        raise ValueError(f"output = {output!r}: a system's outputs are fixed ({system}); output names the variables "
+                         "to record of an SSP")
     check_run(stop_time, output_interval, step or kind.default_step)
-    return _run(kind, plan(system, check(system, parameters)), step, tolerance, extrapolation, output_interval, stop_time, until,
-                every, master, as_frame)
+    the_plan, notes = replaced(plan(system, check(system, parameters)), replace)
+    if notes:
+        warnings.warn("; ".join(notes), stacklevel=2)
+    return _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, master,
+                as_frame, notes)
 
 
 def simulate_system_fmu(system, *, stop_time, parameters=None, output_interval=1e-3, until=None, every=None,
@@ -46,7 +78,8 @@ def simulate_system_fmu(system, *, stop_time, parameters=None, output_interval=1
                 until, every, "system FMU", as_frame)
 
 
-def _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, name, as_frame):
+def _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, name, as_frame,
+         notes=()):
     if until is not None:
         check_time("every", every)
     runner = kind(the_plan, step, tolerance, extrapolation, output_interval)
@@ -59,8 +92,10 @@ def _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_t
     share = runner.energies.share(records) if runner.coupled.bonds else 0.0
     attrs = result.attrs if as_frame else {}
     attrs["master"] = {"name": name, "step": runner.step, "tolerance": runner.tolerance,
-                              "output_interval": runner.output_interval, "extrapolation": runner.extrapolation,
-                              "energy_error": share, **runner.counters()}
+                       "output_interval": runner.output_interval, "extrapolation": runner.extrapolation,
+                       "energy_error": share, **runner.counters()}
+    attrs["notes"] = list(notes) + ([] if runner.coupled.bonds or not the_plan.links else
+                                    ["no connection pairs a velocity with a force: the energy check is skipped"])
     if share > ENERGY_TOLERANCE:
         warnings.warn(f"{the_plan.system}, {name} master at {runner.step:g} s: the coupling's energy residual is "
                       f"{share:.2g} of the energy it carried (an accurate coupling stays within {ENERGY_TOLERANCE:g}): "
@@ -101,4 +136,4 @@ def _structured(columns):
     return array
 
 
-__all__ = ["cosimulate", "simulate_system_fmu", "Diverged", "export_ssp", "Master", "MASTERS", "plan"]
+__all__ = ["cosimulate", "simulate_system_fmu", "Diverged", "export_ssp", "read_ssp", "SSPError", "Master", "MASTERS", "plan"]

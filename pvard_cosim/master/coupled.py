@@ -27,7 +27,7 @@ class Coupled:
     def __init__(self, plan):
         self.plan = plan
         self.children = list(plan.components)
-        self.slaves = {c: slave(str(plan.components[c])) for c in self.children}
+        self.slaves = {c: slave(str(plan.components[c]), c) for c in self.children}  # an FMU used twice: two instances
         self.links = plan.links
         outputs = {c: sorted({l.output for l in self.links if l.source == c}) for c in self.children}
         inputs = {c: [l.input for l in self.links if l.target == c] for c in self.children}
@@ -36,7 +36,7 @@ class Coupled:
         self.recorded = sorted({source for _, terms in plan.outputs.values() for source in terms})
         recorded = {c: [n for cc, n in self.recorded if cc == c] for c in self.children}
         self.recorded = [(c, n) for c in self.children for n in recorded[c]]  # in the loop's order
-        self.bonds = sorted({l.bond for l in self.links})
+        self.bonds = sorted({l.bond for l in self.links if l.bond})
         self.sources = {c for c in self.children if self.slaves[c].ignores_inputs()}
         self.source_bonds = {l.bond for l in self.links if l.source in self.sources}
         self._keep = []  # ctypes arrays the loop points into
@@ -50,15 +50,17 @@ class Coupled:
             self._keep += vrs
             self._check(stepper.LIBRARY.stepper_set_unit(self.handle, k, s.component, ctypes.byref(s.functions),
                                                          len(outputs[c]), vrs[0], len(recorded[c]), vrs[1],
-                                                         len(inputs[c]), vrs[2], int(c in self.sources)))
+                                                         len(inputs[c]), vrs[2], int(c in self.sources),
+                                                         int(bool(s.description.coSimulation.canInterpolateInputs))))
         index = {name: k for k, name in enumerate(self.output_names)}
+        quantities = {}
         for k, (c, n) in enumerate(self.input_names):
             link = next(l for l in self.links if l.target == c and l.input == n)
-            stepper.LIBRARY.stepper_set_link(self.handle, k, index[(link.source, link.output)], link.sign,
-                                             int(n.endswith(".f")))
+            stepper.LIBRARY.stepper_set_link(self.handle, k, index[(link.source, link.output)], link.sign, link.offset,
+                                             quantities.setdefault(link.quantity, len(quantities)))
         for k, bond in enumerate(self.bonds):
             velocity, force = (self.input_names.index((l.target, l.input)) for l in
-                               sorted((l for l in self.links if l.bond == bond), key=lambda l: not l.input.endswith(".v")))
+                               sorted((l for l in self.links if l.bond == bond), key=lambda l: l.quantity != "velocity"))
             stepper.LIBRARY.stepper_set_bond(self.handle, k, velocity, force)
         self.width = len(self.recorded) + len(stepper.ENERGIES) * len(self.bonds)
 
@@ -67,6 +69,19 @@ class Coupled:
             stepper.LIBRARY.stepper_free(self.handle)
 
     def configure(self, kind, step, steps_per_output, tolerance, extrapolate, order):
+        if kind == "ijcsa":  # it iterates a step from the FMUs' saved states; sources step once
+            for c in self.children:
+                cs = self.slaves[c].description.coSimulation
+                if c not in self.sources and not cs.canGetAndSetFMUstate:
+                    raise FMUError(f"{c} ({self.plan.components[c].name}) cannot get and set its state, which the "
+                                   "ijcsa master needs to iterate a step on the FMUs whose outputs depend on their "
+                                   "inputs (its modelDescription declares no such independence); run it with "
+                                   "master='jacobi' or 'gauss-seidel'")
+        if extrapolate:
+            for c in self.children:
+                if not (self.slaves[c].description.coSimulation.maxOutputDerivativeOrder or 0) >= 1:
+                    raise FMUError(f"{c} ({self.plan.components[c].name}) gives no output derivatives: "
+                                   "extrapolation='derivative' needs them; use 'hold'")
         positions = _array(ctypes.c_size_t, (self.children.index(c) for c in order))
         self._check(stepper.LIBRARY.stepper_configure(self.handle, stepper.KINDS[kind], step, steps_per_output,
                                                       tolerance, int(extrapolate), positions))
@@ -103,8 +118,9 @@ class Coupled:
         counts["do_steps"] = dict(zip(self.children, values[len(stepper.COUNTERS):]))
         return counts
 
-    def bond_of(self, output):
-        return next(l.bond for l in self.links if (l.source, l.output) == output)
+    def interface_of(self, output):
+        link = next(l for l in self.links if (l.source, l.output) == output)
+        return link.bond or link.name
 
     def _check(self, status):
         if status == stepper.DONE:
@@ -116,7 +132,7 @@ class Coupled:
         child = self.children[unit.value] if unit.value >= 0 else None
         if status == stepper.DIVERGED:
             c, n = self.output_names[index.value]
-            raise Diverged(f"co-simulation diverged at t = {time.value:.6g} s on the interface {self.bond_of((c, n))}: "
+            raise Diverged(f"co-simulation diverged at t = {time.value:.6g} s on the interface {self.interface_of((c, n))}: "
                            f"{c}.{n} = {value.value:g}")
         if status == stepper.NO_CONVERGENCE:
             said = f" ({child}: {self.slaves[child].message()})" if child and "failed" in message else ""

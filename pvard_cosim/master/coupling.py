@@ -17,14 +17,20 @@ FMUS = Path(str(resources.files("pvard_cosim.fmus")))
 
 @dataclass
 class Link:
-    """One coupled input: ``target.input = sign * source.output``."""
+    """One coupled input: ``target.input = sign * source.output + offset``."""
 
     source: str
     output: str
     target: str
     input: str
     sign: float
-    bond: str  # the connection it belongs to, for messages
+    bond: str = None      # the power bond it is half of (velocity one way, force the other), if any
+    offset: float = 0.0
+    quantity: str = ""    # what it carries ("velocity", "force", a unit): tolerances scale per quantity
+
+    @property
+    def name(self):
+        return f"{self.source}.{self.output} -> {self.target}.{self.input}"
 
 
 @dataclass
@@ -48,9 +54,15 @@ def description(system, folder=FMUS):
 
 
 @lru_cache(maxsize=None)
+def model_description(path):
+    """fmpy's ModelDescription of the FMU at ``path`` (read once per process)."""
+    return read_model_description(str(path))
+
+
+@lru_cache(maxsize=None)
 def model_variables(path):
-    """{name: ScalarVariable} of the FMU at ``path`` (read once per process)."""
-    return {v.name: v for v in read_model_description(str(path)).modelVariables}
+    """{name: ScalarVariable} of the FMU at ``path``."""
+    return {v.name: v for v in model_description(path).modelVariables}
 
 
 def system_defaults(system, folder=FMUS):
@@ -75,8 +87,8 @@ def plan(system, parameters=None, folder=FMUS):
     component_parameters = {child: {name: _combination(terms, values) for name, terms in bound.items()}
                             for child, bound in coupling["bindings"].items()}
     outputs = {name: _sources(terms) for name, terms in coupling["outputs"].items()}
-    return Plan(system, components, [Link(**link) for link in coupling["links"]], component_parameters, outputs,
-                variables)
+    links = [Link(**link, quantity="force" if link["input"].endswith(".f") else "velocity") for link in coupling["links"]]
+    return Plan(system, components, links, component_parameters, outputs, variables)
 
 
 def _number(variable):

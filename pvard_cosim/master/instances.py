@@ -60,9 +60,13 @@ class Slave:
             raise KeyError(f"{self.name} has no variable {name!r}") from None
 
     def ignores_inputs(self):
-        """Whether no output depends on an input, directly or through a state (a source)."""
+        """Whether no output depends on an input, directly or through a state (a source). An
+        output that declares no dependencies depends on every input (FMI 2.0, 5.2.8)."""
         d = self.description
-        return not d.derivatives and all(v.causality != "input" for u in d.outputs for v in u.dependencies or ())
+        if not any(v.causality == "input" for v in d.modelVariables):
+            return True
+        return not d.derivatives and all(u.dependencies is not None and all(v.causality != "input" for v in u.dependencies)
+                                         for u in d.outputs)
 
     def message(self):
         """The instance's last log message."""

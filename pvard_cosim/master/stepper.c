@@ -6,7 +6,7 @@
  * recorded. It knows FMI and linear algebra, nothing of drilling.
  *
  * Signals: y holds every coupled output (unit by unit) followed by the recorded-only values;
- * u holds every coupled input, u[k] = sign[k] * y[source[k]]. A bond pairs a velocity link
+ * u holds every coupled input, u[k] = sign[k] * y[source[k]] + offset[k]. A bond pairs a velocity link
  * and a force link of one connection; the power each side of it sees must agree (ECCO's
  * energy residual, Sadjina et al. 2017).
  *
@@ -105,6 +105,7 @@ typedef struct {
     fmi2Integer *orders;           /* max(nu, ny) ones: first derivatives */
     double *read;                  /* ny + nr: what one fmi2GetReal returns */
     int source;                    /* outputs independent of the inputs */
+    int interpolates;              /* takes fmi2SetRealInputDerivatives (canInterpolateInputs) */
     int stepped;                   /* in this pass (Gauss-Seidel) */
     unsigned long do_steps;
 } Unit;
@@ -119,6 +120,7 @@ typedef struct {
     Unit *units;
     size_t *source;          /* nu: the output each input reads */
     double *sign;            /* nu */
+    double *offset;          /* nu: an SSP connection's linear transformation, sign * y + offset */
     int *quantity;           /* nu: inputs of one quantity (velocity, force) share their scale */
     size_t *unit_of_output;  /* ny */
     size_t *unit_of_input;   /* nu */
@@ -168,6 +170,7 @@ API Stepper *stepper_new(size_t n_units, size_t ny, size_t nr, size_t nu, size_t
     m->units = zeros(n_units, sizeof *m->units);
     m->source = zeros(nu, sizeof *m->source);
     m->sign = zeros(nu, sizeof *m->sign);
+    m->offset = zeros(nu, sizeof *m->offset);
     m->quantity = zeros(nu, sizeof *m->quantity);
     m->unit_of_output = zeros(ny, sizeof *m->unit_of_output);
     m->unit_of_input = zeros(nu, sizeof *m->unit_of_input);
@@ -194,7 +197,7 @@ API Stepper *stepper_new(size_t n_units, size_t ny, size_t nr, size_t nu, size_t
     m->power = zeros(n_bonds, sizeof(double));
     m->failed_unit = -1;
     m->failed_index = -1;
-    if (!m->units || !m->source || !m->sign || !m->quantity || !m->unit_of_output || !m->unit_of_input ||
+    if (!m->units || !m->source || !m->sign || !m->offset || !m->quantity || !m->unit_of_output || !m->unit_of_input ||
         !m->bonds || !m->order || !m->y || !m->y_new || !m->y_base || !m->dy || !m->u || !m->u_prev ||
         !m->u_prev2 || !m->u_end || !m->slope || !m->scale || !m->coupled || !m->U || !m->R || !m->dU ||
         !m->S || !m->A || !m->pivot || !m->energy || !m->power) {
@@ -215,7 +218,7 @@ API void stepper_free(Stepper *m) {
         free(x->orders);
         free(x->read);
     }
-    free(m->units); free(m->source); free(m->sign); free(m->quantity); free(m->unit_of_output); free(m->unit_of_input);
+    free(m->units); free(m->source); free(m->sign); free(m->offset); free(m->quantity); free(m->unit_of_output); free(m->unit_of_input);
     free(m->bonds);
     free(m->order); free(m->y); free(m->y_new); free(m->y_base); free(m->dy); free(m->u);
     free(m->u_prev); free(m->u_prev2); free(m->u_end); free(m->slope); free(m->scale); free(m->coupled);
@@ -233,7 +236,7 @@ static int bad_call(Stepper *m, const char *what) {
  * recorded-only values and inputs; `source`: its outputs ignore its inputs. */
 API int stepper_set_unit(Stepper *m, size_t k, void *component, const Functions *functions,
                          size_t ny, const unsigned *y_vr, size_t nr, const unsigned *r_vr,
-                         size_t nu, const unsigned *u_vr, int source) {
+                         size_t nu, const unsigned *u_vr, int source, int interpolates) {
     Unit *x;
     size_t j;
     if (k != m->units_set || k >= m->n_units) return bad_call(m, "units must be set in order");
@@ -266,17 +269,22 @@ API int stepper_set_unit(Stepper *m, size_t k, void *component, const Functions 
         m->unit_of_input[x->u0 + j] = k;
     }
     x->source = source;
+    x->interpolates = interpolates;
     m->units_set++;
     return 0;
 }
 
-/* Input `input` reads `sign` times output `output`; `quantity` tells which inputs measure the
- * same physical quantity (their tolerances scale with the largest of them). */
-API void stepper_set_link(Stepper *m, size_t input, size_t output, double sign, int quantity) {
+/* Input `input` reads `sign` times output `output` plus `offset`; `quantity` tells which inputs
+ * measure the same physical quantity (their tolerances scale with the largest of them). */
+API void stepper_set_link(Stepper *m, size_t input, size_t output, double sign, double offset, int quantity) {
     m->source[input] = output;
     m->sign[input] = sign;
+    m->offset[input] = offset;
     m->quantity[input] = quantity;
 }
+
+/* The value input k reads from the outputs y. */
+static double linked(const Stepper *m, size_t k, const double *y) { return m->sign[k] * y[m->source[k]] + m->offset[k]; }
 
 API void stepper_set_bond(Stepper *m, size_t k, size_t velocity_input, size_t force_input) {
     m->bonds[k].velocity = velocity_input;
@@ -337,7 +345,8 @@ static int set_inputs(Stepper *m, size_t k, double h) {
     if (x->f.set_real(x->c, x->u_vr, x->nu, m->u + x->u0) > fmi2Warning) {
         return fail_fmi(m, k, "fmi2SetReal", m->t);
     }
-    if (x->f.set_input_derivatives(x->c, x->u_vr, x->nu, x->orders, m->slope + x->u0) > fmi2Warning) {
+    /* an FMU that cannot interpolate its inputs holds them at their value at t */
+    if (x->interpolates && x->f.set_input_derivatives(x->c, x->u_vr, x->nu, x->orders, m->slope + x->u0) > fmi2Warning) {
         return fail_fmi(m, k, "fmi2SetRealInputDerivatives", m->t);
     }
     return 0;
@@ -410,7 +419,7 @@ static int restore(Stepper *m, size_t k) {
 
 static void inputs_from(Stepper *m, const double *y, double *u) {
     size_t k;
-    for (k = 0; k < m->nu; k++) u[k] = m->sign[k] * y[m->source[k]];
+    for (k = 0; k < m->nu; k++) u[k] = linked(m, k, y);
 }
 
 /* Every unit's output derivatives at t into dy (for extrapolation). */
@@ -528,7 +537,7 @@ static int explicit_step(Stepper *m, double h) {
         if (m->kind == GAUSS_SEIDEL) {
             for (j = x->u0; j < x->u0 + x->nu; j++) {
                 if (m->units[m->unit_of_output[m->source[j]]].stepped) {
-                    m->u_end[j] = m->sign[j] * m->y_new[m->source[j]];
+                    m->u_end[j] = linked(m, j, m->y_new);
                 }
             }
         }
@@ -548,7 +557,7 @@ static double residual(Stepper *m) {
     size_t c;
     for (c = 0; c < m->nc; c++) {
         const size_t k = m->coupled[c];
-        m->R[c] = m->sign[k] * m->y_new[m->source[k]] - m->U[c];
+        m->R[c] = linked(m, k, m->y_new) - m->U[c];
         worst = fmax(worst, fabs(m->R[c]) / tolerance_of(m, k));
     }
     return worst;
@@ -557,7 +566,7 @@ static double residual(Stepper *m) {
 /* Inputs at t + h: coupled ones from U, the others from the sources already stepped. */
 static void iterate_ends(Stepper *m) {
     size_t c, k;
-    for (k = 0; k < m->nu; k++) m->u_end[k] = m->sign[k] * m->y_new[m->source[k]];
+    for (k = 0; k < m->nu; k++) m->u_end[k] = linked(m, k, m->y_new);
     for (c = 0; c < m->nc; c++) m->u_end[m->coupled[c]] = m->U[c];
 }
 

@@ -1,0 +1,428 @@
+"""An SSP file (1.0 or 2.0: an .ssp archive, or a SystemStructure.ssd beside its FMUs) as a plan
+for the masters: its FMI 2.0 Co-Simulation components, connections (with their linear
+transformations and unit conversions), parameter bindings (inline or .ssv, with their units),
+default experiment and step annotation. Whatever the masters cannot run as the file says is
+refused before any FMU is instantiated, named: an unknown connector, a missing FMU, a connection
+from an input or into an output, an unsupported element, an algebraic loop between FMUs that
+give no feedthrough information.
+
+Power bonds (for the energy check) are recognised where the connections between two components
+pair a velocity one way (+1) with a force the other (-1: the flows sum to zero), by our FMUs'
+naming (``flange.v``/``flange.f``) or by the connectors' units (m/s against N)."""
+
+import math
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..archives import check_members
+from ..parameters import check_declared, declaration
+from .coupling import Link, Plan, model_description, model_variables
+from .instances import UNPACKED
+
+COMPONENT_TYPES = {None, "application/x-fmu-sharedlibrary"}
+IMPLEMENTATIONS = {None, "any", "CoSimulation"}
+REAL_TYPES = {"Real", "Float64", "Float32"}
+INTEGER_TYPES = {"Integer", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64"}
+STEP_ANNOTATIONS = {"org.pvard-cosim.step"}
+BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+
+class SSPError(ValueError):
+    """The SSP cannot be run as it stands; the message names the element."""
+
+
+@dataclass
+class System:
+    """What an SSP file says, read once: the plan's parts before parameters are applied."""
+
+    path: Path
+    name: str
+    components: dict                # name -> FMU path
+    variables: dict                 # name -> {variable: ScalarVariable}
+    links: list                     # [Link]
+    bindings: dict                  # name -> {variable: value}, the file's parameter values
+    connectors: list                # ["component.connector"], the file's declared connectors
+    stop_time: float = None
+    step: float = None
+    notes: list = field(default_factory=list)
+
+
+def is_ssp(system):
+    """Whether ``system`` names an SSP file rather than one of our systems."""
+    return isinstance(system, Path) or (isinstance(system, str) and system.lower().endswith((".ssp", ".ssd")))
+
+
+def read(path):
+    """The :class:`System` of the SSP archive or SSD file at ``path``."""
+    path = Path(path)
+    if not path.is_file():
+        raise SSPError(f"{path}: no such SSP file")
+    if path.suffix.lower() == ".ssp":
+        folder = Path(tempfile.mkdtemp(prefix="pvard-ssp-"))
+        UNPACKED.append(str(folder))
+        try:
+            with zipfile.ZipFile(check_members(path)) as archive:
+                archive.extractall(folder)
+        except zipfile.BadZipFile:
+            raise SSPError(f"{path}: not an SSP archive (not a zip file)") from None
+        ssd = folder / "SystemStructure.ssd"
+        if not ssd.is_file():
+            raise SSPError(f"{path}: the archive has no SystemStructure.ssd at its root")
+    else:
+        ssd, folder = path, path.parent
+    try:
+        root = ET.parse(ssd).getroot()
+    except ET.ParseError as error:
+        raise SSPError(f"{path}: SystemStructure.ssd is not XML: {error}") from None
+    if _local(root.tag) != "SystemStructureDescription":
+        raise SSPError(f"{path}: the root element is {_local(root.tag)}, not SystemStructureDescription")
+    system = _child(root, "System")
+    if system is None:
+        raise SSPError(f"{path}: SystemStructureDescription has no System")
+    components, variables, bindings, connectors = {}, {}, {}, []
+    elements = _child(system, "Elements")
+    elements = list(elements) if elements is not None else []
+    for element in elements:
+        kind = _local(element.tag)
+        if kind == "System":
+            raise SSPError(f"{path}: the subsystem {element.get('name')!r} is nested; only one flat system of FMUs is "
+                           "supported")
+        if kind != "Component":
+            raise SSPError(f"{path}: the element {element.get('name')!r} is a {kind}; only FMU components are supported")
+        _component(path, folder, element, element.get("name"), components, variables)
+    if not components:
+        raise SSPError(f"{path}: the system has no components")
+    units = {**_fmu_units(components), **_units(root)}  # the file's own definitions override the FMUs'
+    for element in elements:
+        name = element.get("name")
+        connectors += [f"{name}.{c.get('name')}" for c in _connectors(path, element, name, variables[name])]
+        bindings[name] = _bindings(path, folder, element, name, variables[name], units)
+    links = _links(path, system, components, variables, units)
+    _refuse_algebraic_loops(path, links, components, variables)
+    stop_time, step, notes = _experiment(root)
+    return System(path, system.get("name") or root.get("name") or path.stem, components, variables,
+                  _bonds(links, variables), bindings, connectors, stop_time, step, notes)
+
+
+def plan_of(system, parameters=None, output=None):
+    """The :class:`Plan` of a read SSP with ``parameters`` ({"component.variable": value}: a
+    parameter or an unconnected input's start, checked against the FMU's declaration) over the
+    file's own, recording ``output``
+    (["component.variable"], default: every declared connector, else every connected one)."""
+    values = {name: dict(bound) for name, bound in system.bindings.items()}
+    for full, value in (parameters or {}).items():
+        component, variable = _split(system, full, "parameter")
+        declared = system.variables[component][variable]
+        if declared.causality not in ("parameter", "input"):
+            raise SSPError(f"{full} has causality {declared.causality}: only a parameter, or an input's start value, "
+                           "can be set")
+        if declared.causality == "input" and any((l.target, l.input) == (component, variable) for l in system.links):
+            raise SSPError(f"{full} is an input fed by a connection: its value comes from there")
+        values[component][variable] = check_declared(declaration(full, declared), value)
+    names = list(output) if output is not None else system.connectors or sorted(
+        {f"{l.source}.{l.output}" for l in system.links} | {f"{l.target}.{l.input}" for l in system.links})
+    outputs = {}
+    for full in names:
+        component, variable = _split(system, full, "output")
+        if system.variables[component][variable].type not in ("Real", "Integer"):
+            raise SSPError(f"{full} is a {system.variables[component][variable].type}: only Real and Integer "
+                           "variables are recorded")
+        outputs[full] = (0.0, {(component, variable): 1.0})
+    return Plan(str(system.path), dict(system.components), system.links, values, outputs, system.variables)
+
+
+def _split(system, full, what):
+    component, _, variable = str(full).partition(".")
+    if component not in system.components:
+        raise SSPError(f"{what} {full!r}: {system.path.name} has no component {component!r}; it has "
+                       f"{', '.join(system.components)} (names are component.variable)")
+    if variable not in system.variables[component]:
+        raise SSPError(f"{what} {full!r}: the {component} FMU has no variable {variable!r}")
+    return component, variable
+
+
+# --- the file's parts -----------------------------------------------------------------------------
+
+def _local(tag):
+    return tag.rsplit("}", 1)[-1]
+
+
+def _child(element, name):
+    return next((c for c in element if _local(c.tag) == name), None)
+
+
+def _children(element, name):
+    return [c for c in element if _local(c.tag) == name]
+
+
+def _component(path, folder, element, name, components, variables):
+    if not name:
+        raise SSPError(f"{path}: a Component has no name")
+    if name in components:
+        raise SSPError(f"{path}: two components are named {name!r}")
+    if element.get("type") not in COMPONENT_TYPES:
+        raise SSPError(f"{path}: component {name} is of type {element.get('type')!r}; only FMUs "
+                       "(application/x-fmu-sharedlibrary) are supported")
+    if element.get("implementation") not in IMPLEMENTATIONS:
+        raise SSPError(f"{path}: component {name} asks for implementation={element.get('implementation')!r}; "
+                       "the masters run Co-Simulation FMUs ('any' or 'CoSimulation')")
+    source = element.get("source")
+    fmu = folder / source.removeprefix("file:") if source else None
+    if fmu is None or not fmu.is_file():
+        raise SSPError(f"{path}: component {name}: its FMU {source!r} is missing")
+    try:
+        description, found = model_description(fmu), model_variables(fmu)
+    except Exception as error:  # fmpy raises bare Exceptions for a bad modelDescription
+        raise SSPError(f"{path}: component {name}: {source} is not a readable FMU: {error}") from None
+    if description.fmiVersion != "2.0" or description.coSimulation is None:
+        raise SSPError(f"{path}: component {name}: {source} is not an FMI 2.0 Co-Simulation FMU "
+                       f"(FMI {description.fmiVersion}{', Model Exchange only' if description.coSimulation is None else ''})")
+    components[name], variables[name] = fmu, found
+
+
+def _connectors(path, element, name, variables):
+    block = _child(element, "Connectors")
+    connectors = _children(block, "Connector") if block is not None else []
+    for connector in connectors:
+        variable = variables.get(connector.get("name"))
+        if variable is None:
+            raise SSPError(f"{path}: connector {name}.{connector.get('name')} is no variable of its FMU")
+        kind = connector.get("kind")
+        if kind in ("input", "output", "parameter", "calculatedParameter") and variable.causality != kind:
+            raise SSPError(f"{path}: connector {name}.{connector.get('name')} is declared {kind}, but its FMU's "
+                           f"variable has causality {variable.causality}")
+    return connectors
+
+
+def _parameter_sets(path, folder, binding):
+    source = binding.get("source")
+    if source:
+        file = folder / source.removeprefix("file:")
+        if not file.is_file():
+            raise SSPError(f"{path}: the parameter values {source!r} are missing")
+        try:
+            root = ET.parse(file).getroot()
+        except ET.ParseError as error:
+            raise SSPError(f"{path}: {source} is not XML: {error}") from None
+        return [root] if _local(root.tag) == "ParameterSet" else _children(root, "ParameterSet")
+    values = _child(binding, "ParameterValues")
+    return _children(values, "ParameterSet") if values is not None else []
+
+
+def _bindings(path, folder, element, name, variables, units):
+    found = {}
+    block = _child(element, "ParameterBindings")
+    for binding in _children(block, "ParameterBinding") if block is not None else []:
+        if _child(binding, "ParameterMapping") is not None:
+            raise SSPError(f"{path}: component {name}: a ParameterMapping is not supported; give the values under "
+                           "the FMU's own names")
+        prefix = binding.get("prefix") or ""
+        for parameter_set in _parameter_sets(path, folder, binding):
+            local_units = {**units, **_units(parameter_set)}
+            parameters = _child(parameter_set, "Parameters")
+            for parameter in _children(parameters, "Parameter") if parameters is not None else []:
+                label = parameter.get("name", "")
+                variable_name = label.removeprefix(prefix) if prefix else label
+                variable = variables.get(variable_name)
+                if variable is None:
+                    raise SSPError(f"{path}: parameter {label!r} of component {name} is no variable of its FMU")
+                if variable.causality not in ("parameter", "input"):
+                    raise SSPError(f"{path}: parameter {name}.{variable_name} has causality {variable.causality}; only "
+                                   "parameters (and inputs' start values) can be bound")
+                found[variable_name] = _value(path, f"{name}.{variable_name}", parameter, variable, local_units)
+    return found
+
+
+def _value(path, label, parameter, variable, units):
+    typed = next(iter(parameter), None)
+    kind = _local(typed.tag) if typed is not None else None
+    if kind in REAL_TYPES | INTEGER_TYPES:
+        try:
+            value = float(typed.get("value"))
+        except (TypeError, ValueError):
+            raise SSPError(f"{path}: parameter {label} has the value {typed.get('value')!r}, not a number") from None
+        if kind in REAL_TYPES and typed.get("unit") and variable.unit and typed.get("unit") != variable.unit:
+            factor, offset = _conversion(path, label, typed.get("unit"), variable.unit, units)
+            value = factor * value + offset
+        return check_declared(declaration(label, variable), value)
+    raise SSPError(f"{path}: parameter {label} is of type {kind}; Real and Integer values are supported")
+
+
+def _units(element):
+    """{name: (exponents, factor, offset)} of the ssc:Unit definitions under ``element``'s Units."""
+    block = _child(element, "Units")
+    found = {}
+    for unit in _children(block, "Unit") if block is not None else []:
+        base = _child(unit, "BaseUnit")
+        attributes = base.attrib if base is not None else {}
+        found[unit.get("name")] = (tuple(int(attributes.get(b, 0)) for b in BASE), float(attributes.get("factor", 1.0)),
+                                   float(attributes.get("offset", 0.0)))
+    return found
+
+
+def _conversion(path, label, given, wanted, units):
+    """(factor, offset) from unit ``given`` to ``wanted``, by their base units."""
+    try:
+        (ea, fa, oa), (eb, fb, ob) = units[given], units[wanted]
+    except KeyError as missing:
+        raise SSPError(f"{path}: {label}: the unit {missing.args[0]!r} is not defined, so {given!r} cannot be "
+                       f"converted to {wanted!r}") from None
+    if ea != eb:
+        raise SSPError(f"{path}: {label}: {given!r} and {wanted!r} measure different quantities")
+    return fa / fb, (oa - ob) / fb
+
+
+def _links(path, system, components, variables, units):
+    """[Link] of every connection, each input fed once."""
+    block = _child(system, "Connections")
+    links, fed = [], {}
+    for connection in _children(block, "Connection") if block is not None else []:
+        start, end = connection.get("startElement"), connection.get("endElement")
+        ends = (f"{start}.{connection.get('startConnector')}", f"{end}.{connection.get('endConnector')}")
+        label = f"the connection {ends[0]} -> {ends[1]}"
+        if not start or not end:
+            raise SSPError(f"{path}: {label} ends on the system's own connector; only connections between "
+                           "components are supported")
+        for element, connector in ((start, connection.get("startConnector")), (end, connection.get("endConnector"))):
+            if element not in variables:
+                raise SSPError(f"{path}: {label}: there is no component {element!r}")
+            if connector not in variables[element]:
+                raise SSPError(f"{path}: {label}: the {element} FMU has no variable {connector!r}")
+        output = variables[start][connection.get("startConnector")]
+        target = variables[end][connection.get("endConnector")]
+        if output.causality != "output" or target.causality != "input":
+            raise SSPError(f"{path}: {label} goes from causality {output.causality} to {target.causality}; a connection "
+                           "runs from an output to an input")
+        if output.type not in ("Real", "Integer") or target.type not in ("Real", "Integer"):
+            raise SSPError(f"{path}: {label} carries a {output.type}; Real and Integer signals are supported")
+        if ends[1] in fed:
+            raise SSPError(f"{path}: {ends[1]} is fed twice, by {fed[ends[1]]} and by {ends[0]}")
+        fed[ends[1]] = ends[0]
+        factor, offset = 1.0, 0.0
+        for transformation in (c for c in connection if _local(c.tag).endswith("Transformation")):
+            if _local(transformation.tag) != "LinearTransformation":
+                raise SSPError(f"{path}: {label} has a {_local(transformation.tag)}; only LinearTransformation "
+                               "is supported")
+            factor, offset = float(transformation.get("factor", 1.0)), float(transformation.get("offset", 0.0))
+        if output.unit != target.unit and output.unit and target.unit \
+                and connection.get("suppressUnitConversion") != "true":
+            scale, shift = _conversion(path, label, output.unit, target.unit, units)
+            factor, offset = factor * scale, offset * scale + shift
+        links.append(Link(start, output.name, end, target.name, factor, None, offset,
+                          _quantity(output, target)))
+    return links
+
+
+def _fmu_units(components):
+    """Units the FMUs' own modelDescriptions define (their BaseUnit), for conversions."""
+    found = {}
+    for fmu in components.values():
+        for unit in model_description(fmu).unitDefinitions:
+            base = unit.baseUnit
+            if base is not None:
+                found[unit.name] = (tuple(int(getattr(base, b, 0) or 0) for b in BASE), float(base.factor or 1.0),
+                                    float(base.offset or 0.0))
+    return found
+
+
+def _quantity(output, target):
+    for name in (target.name, output.name):
+        if name.endswith(".v"):
+            return "velocity"
+        if name.endswith(".f"):
+            return "force"
+    unit = target.unit or output.unit
+    return {"m/s": "velocity", "N": "force"}.get(unit, unit or target.name)
+
+
+def _bonds(links, variables):
+    """Marks the pairs of links that form a power bond: between the same two components, a
+    velocity at +1 one way and a force at -1 the other, with no offsets."""
+    for velocity in (l for l in links if l.quantity == "velocity" and l.sign == 1.0 and l.offset == 0.0):
+        partner = [l for l in links if l.quantity == "force" and l.sign == -1.0 and l.offset == 0.0 and l.bond is None
+                   and (l.source, l.target) == (velocity.target, velocity.source)
+                   and _port(l.output) == _port(velocity.input) and _port(l.input) == _port(velocity.output)]
+        if len(partner) == 1 and velocity.bond is None:
+            name = f"{velocity.source}.{_port(velocity.output)} <-> {velocity.target}.{_port(velocity.input)}"
+            velocity.bond = partner[0].bond = name
+    return links
+
+
+def _port(name):
+    return name.rpartition(".")[0] or name
+
+
+def _refuse_algebraic_loops(path, links, components, variables):
+    """A cycle of connections through FMUs whose outputs may depend directly on their inputs is
+    refused where an FMU on it declares no dependencies (FMI 2.0: then every output depends on
+    every input); with dependencies declared, the masters' coupling iteration resolves it."""
+    feedthrough, unknown = {}, set()
+    for name, fmu in components.items():
+        description = model_description(fmu)
+        inputs = [v.name for v in description.modelVariables if v.causality == "input"]
+        for output in description.outputs:
+            depends = output.dependencies
+            if depends is None:
+                unknown.add(name)
+                feedthrough[(name, output.variable.name)] = [(name, i) for i in inputs]
+            else:
+                feedthrough[(name, output.variable.name)] = [(name, d.name) for d in depends if d.causality == "input"]
+    graph = {}
+    for link in links:  # an output feeds an input; an input feeds the outputs that depend on it directly
+        graph.setdefault((link.source, link.output), []).append((link.target, link.input))
+    for (name, output), inputs in feedthrough.items():
+        for node in inputs:
+            graph.setdefault(node, []).append((name, output))
+    cycle = _cycle(graph)
+    if cycle and {name for name, _ in cycle} & unknown:
+        shown = " -> ".join(f"{c}.{v}" for c, v in cycle + cycle[:1])
+        blind = ", ".join(sorted({name for name, _ in cycle} & unknown))
+        raise SSPError(f"{path}: the connections make an algebraic loop {shown}, and {blind} declare(s) no "
+                       "dependencies of their outputs (no feedthrough information): it cannot be ordered or solved")
+
+
+def _cycle(graph):
+    """One cycle of the directed ``graph`` ({node: [successors]}) as a list of nodes, or None."""
+    state, stack = {}, []
+
+    def visit(node):
+        state[node] = 1
+        stack.append(node)
+        for successor in graph.get(node, ()):
+            if state.get(successor) == 1:
+                return stack[stack.index(successor):]
+            if successor not in state and (found := visit(successor)):
+                return found
+        state[node] = 2
+        stack.pop()
+        return None
+
+    for node in list(graph):
+        if node not in state and (found := visit(node)):
+            return found
+    return None
+
+
+def _experiment(root):
+    """(stop time, step, notes) of the DefaultExperiment: the step from an annotation we know."""
+    experiment = _child(root, "DefaultExperiment")
+    if experiment is None:
+        return None, None, ["the file has no DefaultExperiment"]
+    if float(experiment.get("startTime", 0.0)) != 0.0:
+        raise SSPError(f"DefaultExperiment startTime = {experiment.get('startTime')}: runs start at t = 0")
+    stop = experiment.get("stopTime")
+    step, notes = None, []
+    annotations = _child(experiment, "Annotations")
+    for annotation in _children(annotations, "Annotation") if annotations is not None else []:
+        if annotation.get("type") in STEP_ANNOTATIONS:
+            size = next(iter(annotation), None)
+            step = float(size.get("size")) if size is not None and size.get("size") else None
+        else:
+            notes.append(f"annotation {annotation.get('type')!r} ignored")
+    stop_time = float(stop) if stop is not None else None
+    if stop_time is not None and not (math.isfinite(stop_time) and stop_time > 0):
+        raise SSPError(f"DefaultExperiment stopTime = {stop}: must be a time > 0 s")
+    return stop_time, step, notes

@@ -1,0 +1,191 @@
+"""SSP files we did not write run in our masters: the layouts other tools write (SSP 2.0 as
+OMSimulator v3 writes it, with ssc:Real; every connector declared with units, a parameter set
+in an .ssv with its own unit definitions, implementation="any", no step annotation), FMUs from
+another toolchain (PythonFMU), and the refusals of what the masters cannot run as written."""
+
+import shutil
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pvard_cosim import cosimulate
+from pvard_cosim.cli import main
+from pvard_cosim.master import SSPError
+from pvard_cosim.master.coupling import FMUS, plan
+
+pythonfmu = pytest.importorskip("pythonfmu.builder")
+
+DATA = Path(__file__).parent / "data" / "pythonfmu"
+HEAD = ('<?xml version="1.0" encoding="UTF-8"?>\n'
+        '<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
+        'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+        'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" name="{name}" version="2.0" '
+        'generationTool="a tool of someone else\'s">\n  <ssd:System name="{name}">\n    <ssd:Elements>\n')
+
+
+@pytest.fixture(scope="module")
+def python_fmus(tmp_path_factory):
+    """Gain, Add and TwoLobeRock built by PythonFMU."""
+    out = tmp_path_factory.mktemp("pythonfmu")
+    return {name: pythonfmu.FmuBuilder.build_FMU(DATA / f"{name}.py", dest=out) for name in ("Gain", "Add", "TwoLobeRock")}
+
+
+def archive(folder, ssd, resources, extra=()):
+    """An .ssp in ``folder``: SystemStructure.ssd and the FMUs under resources/ (and ``extra`` files)."""
+    path = folder / "system.ssp"
+    with zipfile.ZipFile(path, "w") as ssp:
+        ssp.writestr("SystemStructure.ssd", ssd)
+        for name, fmu in resources.items():
+            ssp.write(fmu, f"resources/{name}")
+        for name, text in extra:
+            ssp.writestr(name, text)
+    return path
+
+
+def component(name, source, connectors, binding=""):
+    lines = [f'      <ssd:Component name="{name}" type="application/x-fmu-sharedlibrary" source="resources/{source}" '
+             'implementation="any">', "        <ssd:Connectors>"]
+    for connector, kind, unit in connectors:
+        typed = f'<ssc:Real unit="{unit}"/>' if unit else "<ssc:Real/>"
+        lines.append(f'          <ssd:Connector name="{connector}" kind="{kind}">{typed}</ssd:Connector>')
+    lines.append("        </ssd:Connectors>")
+    if binding:
+        lines.append(binding)
+    lines.append("      </ssd:Component>")
+    return "\n".join(lines) + "\n"
+
+
+def connection(start, start_connector, end, end_connector, factor=None, offset=None):
+    ends = (f'startElement="{start}" startConnector="{start_connector}" endElement="{end}" '
+            f'endConnector="{end_connector}"')
+    if factor is None:
+        return f"      <ssd:Connection {ends}/>\n"
+    return (f"      <ssd:Connection {ends}>\n        <ssc:LinearTransformation factor=\"{factor}\" "
+            f"offset=\"{offset or 0.0}\"/>\n      </ssd:Connection>\n")
+
+
+def system(name, components, connections, tail=""):
+    return (HEAD.format(name=name) + "".join(components) + "    </ssd:Elements>\n    <ssd:Connections>\n"
+            + "".join(connections) + "    </ssd:Connections>\n  </ssd:System>\n" + tail
+            + '  <ssd:DefaultExperiment startTime="0.0" stopTime="0.2"/>\n</ssd:SystemStructureDescription>\n')
+
+
+GAIN = [("u", "input", ""), ("y", "output", ""), ("k", "parameter", "1")]
+ADD = [("u1", "input", ""), ("u2", "input", ""), ("y", "output", ""), ("k1", "parameter", ""), ("k2", "parameter", "")]
+
+
+def test_a_linear_transformation_with_an_offset_between_fmus_of_another_toolchain(python_fmus, tmp_path):
+    # OMSimulator v3's LinearTransformation test, in its layout: Gain.y -> Add.u1 through 2 y + 3
+    ssd = system("default", [component("Add1", "Add.fmu", ADD), component("Gain1", "Gain.fmu", GAIN)],
+                 [connection("Gain1", "y", "Add1", "u1", 2.0, 3.0)])
+    path = archive(tmp_path, ssd, {"Add.fmu": python_fmus["Add"], "Gain.fmu": python_fmus["Gain"]})
+    result = cosimulate(path, master="jacobi", parameters={"Gain1.u": 1.5, "Gain1.k": 2.0, "Add1.k1": 10.0},
+                        output=["Add1.y", "Gain1.y"])
+    assert result["time"].iloc[-1] == pytest.approx(0.2)  # the file's stopTime
+    np.testing.assert_allclose(result["Gain1.y"], 2.0 * 1.5)
+    np.testing.assert_allclose(result["Add1.y"].iloc[1:], 10.0 * (2.0 * 3.0 + 3.0))  # k2 u2 = 0: u2 unconnected
+    assert "no connection pairs a velocity with a force: the energy check is skipped" in result.attrs["notes"]
+
+
+def test_the_drill_string_as_another_tool_writes_it_runs_as_our_system_does(tmp_path):
+    # every connector declared with its unit, the force links' sign as a LinearTransformation,
+    # the parameters in an .ssv with their own units (the rock's amplitude in mm, its speed in Hz)
+    reference = plan("CompliantSDS", {"amplitude": 1.2e-3, "rpm": 300.0})
+    interfaces = {child: [(name, v.causality, v.unit) for name, v in reference.variables[child].items()
+                          if v.causality in ("input", "output")] for child in reference.components}
+    ssv_lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+                 '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+                 'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="2.0" name="rock">',
+                 "  <ssv:Parameters>",
+                 '    <ssv:Parameter name="amplitude"><ssv:Float64 value="1.2" unit="mm"/></ssv:Parameter>',
+                 '    <ssv:Parameter name="rpm"><ssv:Float64 value="5" unit="Hz"/></ssv:Parameter>',
+                 "  </ssv:Parameters>", "  <ssv:Units>",
+                 '    <ssc:Unit name="mm"><ssc:BaseUnit m="1" factor="0.001"/></ssc:Unit>',
+                 '    <ssc:Unit name="Hz"><ssc:BaseUnit s="-1"/></ssc:Unit>', "  </ssv:Units>", "</ssv:ParameterSet>"]
+    components = []
+    for child, fmu in reference.components.items():
+        values = {n: v for n, v in reference.parameters[child].items() if not (child == "rock" and n in ("amplitude", "rpm"))}
+        inline = "".join(f'<ssv:Parameter name="{n}"><ssv:Real value="{v!r}"/></ssv:Parameter>' for n, v in values.items())
+        binding = ('        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet '
+                   f'version="2.0" name="{child}"><ssv:Parameters>{inline}</ssv:Parameters></ssv:ParameterSet>'
+                   "</ssd:ParameterValues></ssd:ParameterBinding>"
+                   + ('<ssd:ParameterBinding source="rock.ssv"/>' if child == "rock" else "") + "</ssd:ParameterBindings>")
+        components.append(component(child, fmu.name, interfaces[child], binding))
+    connections = [connection(l.source, l.output, l.target, l.input, *((-1.0, 0.0) if l.sign < 0 else ()))
+                   for l in reference.links]
+    ssd = system("drill string", components, connections).replace('stopTime="0.2"', 'stopTime="1.0"')
+    path = archive(tmp_path, ssd, {fmu.name: fmu for fmu in reference.components.values()},
+                   [("rock.ssv", "\n".join(ssv_lines))])
+    theirs = cosimulate(path, output=["top.s", "pvard.delta", "drill.F_bit"])
+    ours = cosimulate("CompliantSDS", stop_time=1.0, parameters={"amplitude": 1.2e-3, "rpm": 300.0})
+    np.testing.assert_array_equal(theirs["top.s"], ours["x_top"])
+    np.testing.assert_array_equal(theirs["pvard.delta"], ours["delta_stack"])
+    np.testing.assert_array_equal(theirs["energy_residual"], ours["energy_residual"])  # the bonds were recognised
+    assert theirs.attrs["notes"] == []
+
+
+def test_a_users_two_lobe_rock_from_another_toolchain_in_place_of_ours(python_fmus):
+    rock = (python_fmus["TwoLobeRock"], {"flange.v": "surface.v", "flange.f": "surface.f"})
+    setting = {"lobes": 2, "ramp": 0.0, "rpm": 150.0, "amplitude": 0.5e-3}
+    with pytest.raises(RuntimeError, match="cannot get and set its state.*master='jacobi'"):
+        cosimulate("CompliantSDS", stop_time=0.1, parameters=setting, replace={"rock": rock})
+    ours = cosimulate("CompliantSDS", stop_time=1.0, parameters=setting, master="jacobi", step=1e-4)
+    with pytest.warns(UserWarning, match="TwoLobeRock.fmu has no parameter ramp, lobes"):
+        theirs = cosimulate("CompliantSDS", stop_time=1.0, parameters=setting, master="jacobi", step=1e-4,
+                            replace={"rock": rock})
+    # the same motion, sampled at the same instants: the responses agree to rounding
+    assert np.max(np.abs(theirs["x_top"] - ours["x_top"])) < 1e-9 * np.max(np.abs(ours["x_top"]))
+
+
+def test_a_replacement_that_lacks_the_interface_is_refused_naming_what_is_missing(python_fmus):
+    with pytest.raises(ValueError, match=r"TwoLobeRock.fmu has no variable 'flange.v', which the connection "
+                                         r"rock.flange.v -> drill.flange_b.v needs"):
+        cosimulate("CompliantSDS", stop_time=0.1, replace={"rock": python_fmus["TwoLobeRock"]})
+    with pytest.raises(ValueError, match=r"TwoLobeRock.fmu's surface.f has causality input; the connection "
+                                         r"rock.flange.v -> drill.flange_b.v needs output"):
+        cosimulate("CompliantSDS", stop_time=0.1,
+                   replace={"rock": (python_fmus["TwoLobeRock"], {"flange.v": "surface.f", "flange.f": "surface.v"})})
+    with pytest.raises(ValueError, match="CompliantSDS has no component 'bit'"):
+        cosimulate("CompliantSDS", stop_time=0.1, replace={"bit": python_fmus["TwoLobeRock"]})
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda s: s.replace('endConnector="u1"', 'endConnector="u9"'), r"the Add1 FMU has no variable 'u9'"),
+    (lambda s: s.replace('source="resources/Gain.fmu"', 'source="resources/Missing.fmu"'),
+     r"component Gain1: its FMU 'resources/Missing.fmu' is missing"),
+    (lambda s: s.replace('startConnector="y" endElement="Add1" endConnector="u1"',
+                         'startConnector="u" endElement="Add1" endConnector="u1"'),
+     r"Gain1.u -> Add1.u1 goes from causality input to input; a connection runs from an output to an input"),
+    (lambda s: s.replace('<ssd:Connector name="k" kind="parameter">', '<ssd:Connector name="k" kind="output">'),
+     r"connector Gain1.k is declared output, but its FMU's variable has causality parameter"),
+    (lambda s: s.replace('implementation="any"', 'implementation="ModelExchange"', 1),
+     r"asks for implementation='ModelExchange'"),
+    (lambda s: s.replace("    </ssd:Connections>", connection("Add1", "y", "Gain1", "u") + "    </ssd:Connections>"),
+     r"algebraic loop .*Gain1.y -> Add1.u1 -> Add1.y -> Gain1.u -> Gain1.y|algebraic loop .*no feedthrough information"),
+    (lambda s: s.replace("    <ssd:Elements>\n", '    <ssd:Elements>\n      <ssd:System name="SuT"/>\n'),
+     r"the subsystem 'SuT' is nested"),
+])
+def test_what_the_masters_cannot_run_as_written_is_refused_before_any_fmu_runs(python_fmus, tmp_path, edit, message):
+    ssd = system("default", [component("Add1", "Add.fmu", ADD), component("Gain1", "Gain.fmu", GAIN)],
+                 [connection("Gain1", "y", "Add1", "u1", 2.0, 3.0)])
+    path = archive(tmp_path, edit(ssd), {"Add.fmu": python_fmus["Add"], "Gain.fmu": python_fmus["Gain"]})
+    with pytest.raises(SSPError, match=message):
+        cosimulate(path, master="jacobi")
+
+
+def test_the_command_line_runs_an_ssd_beside_its_fmus(python_fmus, tmp_path, capsys):
+    for name in ("Add", "Gain"):
+        (tmp_path / "resources").mkdir(exist_ok=True)
+        shutil.copy(python_fmus[name], tmp_path / "resources" / f"{name}.fmu")
+    ssd = system("default", [component("Add1", "Add.fmu", ADD), component("Gain1", "Gain.fmu", GAIN)],
+                 [connection("Gain1", "y", "Add1", "u1", 2.0, 3.0)])
+    (tmp_path / "SystemStructure.ssd").write_text(ssd)
+    out = tmp_path / "run.csv"
+    assert main(["simulate", str(tmp_path / "SystemStructure.ssd"), "--master", "jacobi", "--set", "Gain1.u=1",
+                 "--output", "Add1.y", "--out", str(out)]) == 0
+    lines = out.read_text().splitlines()
+    assert lines[0] == "time,Add1.y" and float(lines[-1].split(",")[1]) == pytest.approx(2.0 * 1.0 + 3.0)
+    assert main(["simulate", str(tmp_path / "SystemStructure.ssd"), "--set", "Gain1.y=1"]) == 2
+    assert "Gain1.y has causality output" in capsys.readouterr().err

@@ -21,7 +21,7 @@ from ..parameters import check, check_speed_range
 from ..reference.systems import DEFAULTS
 from ..sweep.duty import disc_duty
 from ..sweep.metrics import window_metrics
-from .continuation import Branch, Continuation
+from .continuation import Continuation
 from .maps import ENGINES, period_map
 from .shooting import NotConverged, linear_monodromy, linear_start, shoot
 
@@ -66,8 +66,9 @@ def frequency_response(system, rpm=(200.0, 400.0), parameters=None, engine="fmu"
     response = Response(system, {**DEFAULTS[system], **values}, pmap, continuation, branches)
     up, down = (response.path(upward=True), response.path(upward=False)) if paths else (None, None)
     table = response.table()
+    ended = [b.ended for b in response.branches] + ([response.spent] if response.spent else [])
     table.attrs.update(system=system, engine=engine, parameters=values, rpm=(low, high), folds=response.bifurcations,
-                       up=up, down=down, ended=[b.ended for b in response.branches], covered=response.covered(),
+                       up=up, down=down, ended=ended, covered=response.covered(),
                        cost={"revolutions": pmap.evaluations, "simulated_time": pmap.simulated,
                              "wall_time": clock.perf_counter() - started})
     return table
@@ -144,7 +145,7 @@ class Response:
         # The up- and down-sweeps continue the branches they land on that no continuation found:
         # all of them together get as many orbits as one continuation (impacting orbits, where
         # the stack goes flat, are followed in small steps and would otherwise cost the most).
-        self.path_budget = continuation.max_points
+        self.path_budget, self.spent = continuation.max_points, None
         self.update()
 
     def update(self):
@@ -242,9 +243,10 @@ class Response:
         c = self.continuation
         for upward in (True, False):
             if self.path_budget < 2:
-                self.branches.append(Branch([c.start(orbit, upward=upward)], "the sweeps' budget of "
-                                            f"{c.max_points} orbits is spent"))
-                continue
+                self.spent = (f"the up- and down-sweeps' budget of {c.max_points} orbits was spent: the branch "
+                              f"landed on at {rpm:.5g} rpm ({a * 1e3:.4g} mm) is not followed "
+                              f"{'up' if upward else 'down'} in speed")
+                break
             branch = c.follow(c.start(orbit, upward=upward), max_points=self.path_budget)
             self.path_budget -= len(branch.points)
             self.branches.append(branch)

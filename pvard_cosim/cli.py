@@ -204,7 +204,7 @@ def cmd_simulate(args):
         else:  # a DataFrame only to draw: pandas' import is most of a short run's start
             result = cosimulate(args.system, master=args.master, step=args.step, stop_time=stop_time,
                                 parameters=parameters, tolerance=args.tolerance, as_frame=args.plot,
-                                output=args.output)
+                                output=args.output, replace=dict(args.replace or []))
     except Interrupted as stopped:  # keep what was done
         write_csv(stopped.result, out)
         raise Interrupted(f"{stopped}; the rows up to then are in {out}", stopped.result) from None
@@ -218,6 +218,31 @@ def cmd_simulate(args):
 
 SYSTEMS = ("RigidSDS", "CompliantSDS", "CompliantLDS")
 DEFAULT_STOP_TIME = 5.0  # s, of a system's run
+
+
+def _replacement(text):
+    """COMPONENT=FMU[:OURS=THEIRS,...] -> (component, path or (path, {ours: theirs}))."""
+    child, sep, rest = text.partition("=")
+    path, _, mapping = rest.partition(":")
+    if not sep or not child or not path:
+        raise argparse.ArgumentTypeError(f"--replace takes COMPONENT=FMU[:OURS=THEIRS,...], not {text!r}")
+    if not mapping:
+        return child, path
+    pairs = [item.partition("=") for item in mapping.split(",")]
+    if any(not a or not b for a, _, b in pairs):
+        raise argparse.ArgumentTypeError(f"--replace {child}: the mapping {mapping!r} must be OURS=THEIRS,...")
+    return child, (path, {a: b for a, _, b in pairs})
+
+
+def replacement_tag(replace):
+    """A store name's part that tells one replacement from another: component, FMU, a digest."""
+    import hashlib
+
+    digest = hashlib.sha256(repr(sorted((c, str(g)) for c, g in replace.items())).encode())
+    for given in replace.values():
+        digest.update(Path(given if isinstance(given, str) else given[0]).read_bytes())
+    names = "_".join(f"{c}={Path(g if isinstance(g, str) else g[0]).stem}" for c, g in sorted(replace.items()))
+    return f"{names}-{digest.hexdigest()[:8]}"
 
 
 def _system_or_ssp(text):
@@ -269,13 +294,19 @@ def cmd_sweep(args):
     name = Path(args.config).stem
     systems = list(config["points"])
     tables = []
+    replace = dict(args.replace or [])
+    if replace:
+        print("sweep: with --replace the rows are co-simulated and not judged for bistability (the judgement "
+              "follows the system FMU's orbits)", file=sys.stderr)
+        name = f"{name}_{replacement_tag(replace)}"  # a store holds one replacement's rows
     for system in systems:
         store = out / (f"{name}.csv" if len(systems) == 1 else f"{name}_{system}.csv")
         points = config["points"][system]
         if config["resonances"]:
             points = sweep.with_resonances(system, points)
         table = sweep.run_points(system, points, master=config["master"], step=config["step"], engine=args.engine,
-                                 start=config["start"], scheduler=args.scheduler, store=store)
+                                 start=config["start"], scheduler=args.scheduler, store=store,
+                                 bistable=not replace, replace=replace or None)
         tables.append(table.assign(system=system))
         print(store)
     print(plots.sweep_figure(pd.concat(tables, ignore_index=True), out / f"{name}.png", f"{' vs '.join(systems)} ({name})",
@@ -451,6 +482,8 @@ def build_parser():
                           help="a parameter (of an SSP: component.variable)")
     simulate.add_argument("--output", action="append", metavar="COMPONENT.VARIABLE",
                           help="of an SSP: a variable to record (repeat; default: every connector it declares)")
+    simulate.add_argument("--replace", type=_replacement, action="append", metavar="COMPONENT=FMU[:OURS=THEIRS,...]",
+                          help="your FMU in place of a component (e.g. rock=my_rock.fmu:flange.v=v_out,flange.f=f_in)")
     simulate.add_argument("--reference", action="store_true", help="solve the reference ODE instead")
     simulate.add_argument("--out", default="simulation.csv")
     simulate.add_argument("--plot", action="store_true", help="also a PNG beside the CSV")
@@ -467,6 +500,8 @@ def build_parser():
     sweep.add_argument("--scheduler", help="'local' for a Dask LocalCluster, or a Dask scheduler address "
                                            "(default: a local process pool)")
     sweep.add_argument("--out", default="sweeps", help="output folder (default sweeps)")
+    sweep.add_argument("--replace", type=_replacement, action="append", metavar="COMPONENT=FMU[:OURS=THEIRS,...]",
+                       help="your FMU in place of a component, co-simulated (the store is named for it)")
     sweep.add_argument("--engine", choices=ENGINES, default="cosimulation",
                        help="the component FMUs co-simulated (default), the system FMU, or the reference ODE")
     sweep.set_defaults(run=cmd_sweep)

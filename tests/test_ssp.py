@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pvard_cosim import cosimulate
+from pvard_cosim import cosimulate, sweep
 from pvard_cosim.cli import main
 from pvard_cosim.master import SSPError
 from pvard_cosim.master.coupling import FMUS, plan
@@ -189,3 +189,28 @@ def test_the_command_line_runs_an_ssd_beside_its_fmus(python_fmus, tmp_path, cap
     assert lines[0] == "time,Add1.y" and float(lines[-1].split(",")[1]) == pytest.approx(2.0 * 1.0 + 3.0)
     assert main(["simulate", str(tmp_path / "SystemStructure.ssd"), "--set", "Gain1.y=1"]) == 2
     assert "Gain1.y has causality output" in capsys.readouterr().err
+
+
+def test_a_sweep_with_a_users_rock_finds_the_amplitude_ours_does(python_fmus, tmp_path, capsys):
+    rock = (str(python_fmus["TwoLobeRock"]), {"flange.v": "surface.v", "flange.f": "surface.f"})
+    grid, base = {"rpm": [150.0]}, {"lobes": 2, "amplitude": 0.5e-3}
+    options = dict(base=base, master="jacobi", step=5e-5, progress=False, bistable=False)  # within the energy tolerance
+    theirs = sweep.run("CompliantSDS", grid, replace={"rock": rock}, **options)  # in worker processes
+    ours = sweep.run("CompliantSDS", grid, **options)
+    assert theirs["converged"].all() and not theirs["error"].iloc[0]
+    assert theirs["x_top_amplitude"].iloc[0] == pytest.approx(ours["x_top_amplitude"].iloc[0], rel=1e-9)
+    with pytest.raises(ValueError, match="bistable=False"):
+        sweep.run("CompliantSDS", grid, replace={"rock": rock}, base=base)
+    with pytest.raises(ValueError, match="has no variable 'flange.v'"):
+        sweep.run("CompliantSDS", grid, replace={"rock": rock[0]}, **options)
+
+
+def test_the_command_line_replaces_a_component(python_fmus, tmp_path):
+    out = tmp_path / "run.csv"
+    rock = f"rock={python_fmus['TwoLobeRock']}:flange.v=surface.v,flange.f=surface.f"
+    with pytest.warns(UserWarning, match="no parameter ramp, lobes"):
+        assert main(["simulate", "CompliantSDS", "--stop-time", "0.2", "--master", "jacobi", "--step", "1e-4",
+                     "--replace", rock, "--set", "lobes=2", "--set", "ramp=0", "--out", str(out)]) == 0
+    ours = cosimulate("CompliantSDS", stop_time=0.2, master="jacobi", step=1e-4, parameters={"lobes": 2, "ramp": 0.0})
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert np.max(np.abs(rows[:, 1] - ours["x_top"].to_numpy())) < 1e-9 * np.max(np.abs(ours["x_top"]))

@@ -64,7 +64,7 @@ def points_of(system, grid, base=None):
     return check_points(system, points)
 
 
-def simulate_point(system, point, master=MASTER, step=None, engine="cosimulation", start="periodic"):
+def simulate_point(system, point, master=MASTER, step=None, engine="cosimulation", start="periodic", replace=None):
     """One point run until periodic steady state (or ``MAX_TIME``): its metrics and grid values.
     Excited, it starts on the linearised periodic response (``start="periodic"``) and is sampled
     at a whole number (>= ``SAMPLES``) of points per revolution, no coarser than ``step``. A run
@@ -94,7 +94,7 @@ def simulate_point(system, point, master=MASTER, step=None, engine="cosimulation
         elif engine == "fmu":
             frame = simulate_system_fmu(system, parameters=given, output_interval=interval, **options)
         else:
-            frame = cosimulate(system, master=master, step=interval, parameters=given, **options)
+            frame = cosimulate(system, master=master, step=interval, parameters=given, replace=replace, **options)
     except Exception as failure:  # whatever stopped this point, the others go on and it is kept as failed
         return failed_row(point, failure if isinstance(failure, (RuntimeError, FMICallException))
                           else f"{type(failure).__name__}: {failure}")
@@ -183,19 +183,22 @@ def strokes_of(system, parameters):
 
 
 def run(system, grid, *, base=None, master=MASTER, step=None, engine="cosimulation", start="periodic",
-        scheduler=None, store=None, progress=True, bistable=True):
+        scheduler=None, store=None, progress=True, bistable=True, replace=None):
     """A DataFrame with one row per grid point: the grid columns and the metrics of
     :func:`~pvard_cosim.sweep.metrics.steady_state`. ``engine``: "cosimulation" (the component
     FMUs, by ``master`` at ``step``: defaults that meet the validation targets), "fmu" (the
     system FMU) or "reference" (the reference ODE); ``start``: "periodic" or "rest". With
     ``bistable`` (the default) each row also says whether another stable orbit coexists at its
-    point, and that orbit's amplitude (:mod:`.bistable`)."""
+    point, and that orbit's amplitude (:mod:`.bistable`). ``replace``: user FMUs in place of
+    components, as :func:`~pvard_cosim.master.cosimulate` takes them (co-simulated only, without
+    the bistable judgement, which follows the system FMU; a store holds one replacement's rows:
+    name it for it, as the command line does)."""
     return run_points(system, points_of(system, grid, base), master=master, step=step, engine=engine, start=start,
-                      scheduler=scheduler, store=store, progress=progress, bistable=bistable)
+                      scheduler=scheduler, store=store, progress=progress, bistable=bistable, replace=replace)
 
 
 def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation", start="periodic", scheduler=None,
-               store=None, progress=True, bistable=True):
+               store=None, progress=True, bistable=True, replace=None):
     """As :func:`run`, for a list of points (each a dict of parameter values) instead of a grid."""
     from ..master.algorithms import master_class
 
@@ -209,6 +212,14 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
     if len(points) > MAX_POINTS:
         raise ValueError(f"{len(points):.3g} points; at most {MAX_POINTS:.0e}: split the sweep")
     points = check_points(system, points)  # refused before any work
+    if replace:
+        from ..master.coupling import plan
+        from ..master.replace import replaced
+
+        if engine != "cosimulation" or bistable:
+            raise ValueError("replace couples your FMU into the co-simulation: it needs engine='cosimulation' and "
+                             "bistable=False (the bistable judgement follows the system FMU's orbits, not yours)")
+        replaced(plan(system), replace)  # what the replacement lacks, refused before any point runs
     names = sorted({n for p in points for n in p})
     results = Store(store) if store else None  # and writable, before the first point
     done = results.done() if results else set()
@@ -218,7 +229,8 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
     rows, lost = [], []
     bar = _progress(len(points), len(points) - len(todo), progress)
     try:
-        for call, row in _execute(scheduler, simulate_point, [(system, p, master, step, engine, start) for p in todo]):
+        calls = [(system, p, master, step, engine, start, replace) for p in todo]
+        for call, row in _execute(scheduler, simulate_point, calls):
             if isinstance(row, BaseException):  # the worker itself died: not a result, so not stored
                 lost.append((call[1], row))
                 continue

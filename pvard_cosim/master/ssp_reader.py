@@ -15,6 +15,7 @@ import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 from ..archives import check_members
@@ -56,10 +57,17 @@ def is_ssp(system):
 
 
 def read(path):
-    """The :class:`System` of the SSP archive or SSD file at ``path``."""
+    """The :class:`System` of the SSP archive or SSD file at ``path`` (read once per process
+    while the file is unchanged: its FMUs are unpacked and instantiated once)."""
     path = Path(path)
     if not path.is_file():
         raise SSPError(f"{path}: no such SSP file")
+    status = path.stat()
+    return _read(path.resolve(), status.st_mtime_ns, status.st_size)
+
+
+@lru_cache(maxsize=32)
+def _read(path, mtime, size):
     if path.suffix.lower() == ".ssp":
         folder = Path(tempfile.mkdtemp(prefix="pvard-ssp-"))
         UNPACKED.append(str(folder))

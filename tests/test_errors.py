@@ -214,7 +214,7 @@ def command(folder, *argv):
 def test_ctrl_c_stops_a_long_run_and_keeps_the_rows_done(tmp_path):
     out = tmp_path / "long.csv"
     run = command(tmp_path, "simulate", "CompliantSDS", "--stop-time", "5000", "--out", str(out))
-    time.sleep(8)  # started and stepping (the import and the first FMU load take a few seconds)
+    time.sleep(3)  # started and stepping (the import and the first FMU load take under a second)
     run.send_signal(signal.SIGINT)
     _, error = run.communicate(timeout=30)
     assert run.returncode == 130 and error.count("\n") == 1, error

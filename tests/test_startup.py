@@ -6,6 +6,7 @@ import csv
 import json
 import subprocess
 import sys
+import tempfile
 
 import numpy as np
 import pytest
@@ -17,9 +18,11 @@ BUILD_TIME = ("sympy", "networkx", "matplotlib")
 
 
 def fresh(code):
-    """The modules of ``BUILD_TIME`` and pandas that ``code`` imported, run in a new interpreter."""
+    """The modules of ``BUILD_TIME`` and pandas that ``code`` imported, run in a new interpreter
+    (from a neutral folder: the checkout's package has no compiled loop)."""
     probe = f"{code}\nimport sys, json; print(json.dumps([m for m in {BUILD_TIME + ('pandas',)!r} if m in sys.modules]))"
-    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    with tempfile.TemporaryDirectory() as folder:
+        done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, cwd=folder)
     assert done.returncode == 0, done.stderr
     return set(json.loads(done.stdout.splitlines()[-1]))
 

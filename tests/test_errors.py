@@ -206,9 +206,12 @@ def test_a_user_error_is_one_line_and_exit_code_2(tmp_path, capsys, argv, messag
 
 
 def command(folder, *argv):
-    """The installed command, run from ``folder`` (not the checkout, whose package has no compiled loop)."""
+    """The installed command, run from ``folder`` (not the checkout, whose package has no compiled
+    loop), with Ctrl-C's default action: a job started in the background (nohup, a CI runner)
+    inherits SIGINT ignored, and Python then installs no KeyboardInterrupt for it."""
     return subprocess.Popen([sys.executable, "-m", "pvard_cosim", *argv], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, cwd=folder)
+                            stderr=subprocess.PIPE, text=True, cwd=folder,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def test_ctrl_c_stops_a_long_run_and_keeps_the_rows_done(tmp_path):

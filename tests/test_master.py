@@ -160,7 +160,8 @@ def test_the_exported_ssp_has_one_parameter_set_a_stop_time_and_deflated_readabl
     assert float(experiment.get("startTime")) == 0.0 and float(experiment.get("stopTime")) == 3.0
 
 
-def test_libcosim_runs_the_parameterised_ssp_like_our_jacobi_master_and_the_system_fmu(tmp_path):
+@pytest.mark.parametrize("signs", ["transformations", "outputs"])
+def test_libcosim_runs_the_parameterised_ssp_like_our_jacobi_master_and_the_system_fmu(tmp_path, signs):
     from fmpy import read_model_description
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -170,7 +171,7 @@ def test_libcosim_runs_the_parameterised_ssp_like_our_jacobi_master_and_the_syst
 
     log_output_level(CosimLogLevel.WARNING)
     step, steps = 1e-4, 3000
-    path = export_ssp("CompliantSDS", tmp_path / "CompliantSDS.ssp", SSP_SETTING)
+    path = export_ssp("CompliantSDS", tmp_path / "CompliantSDS.ssp", SSP_SETTING, signs=signs)
     execution = CosimExecution.from_ssp_file(ssp_path=str(path), step_size=int(step * 1e9))
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer=observer)

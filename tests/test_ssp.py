@@ -214,3 +214,34 @@ def test_the_command_line_replaces_a_component(python_fmus, tmp_path):
     ours = cosimulate("CompliantSDS", stop_time=0.2, master="jacobi", step=1e-4, parameters={"lobes": 2, "ramp": 0.0})
     rows = np.loadtxt(out, delimiter=",", skiprows=1)
     assert np.max(np.abs(rows[:, 1] - ours["x_top"].to_numpy())) < 1e-9 * np.max(np.abs(ours["x_top"]))
+
+
+def test_fmpys_own_ssp_simulator_runs_the_export_whose_signs_the_fmus_carry(tmp_path):
+    # fmpy's simulate_ssp ignores LinearTransformation: the default export's forces come out with
+    # the wrong sign and the stack blows up; the variant's reaction outputs need no transformation
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd
+
+    from pvard_cosim.master import export_ssp
+
+    stop = 3.0
+    for signs in ("transformations", "outputs"):
+        path = export_ssp("CompliantSDS", tmp_path / f"{signs}.ssp", stop_time=stop, signs=signs)
+        ssd = read_ssd(str(path))
+        values = ParameterSet(parameters=[Parameter(name=f"{c.name}.{p.name}", type=p.type, value=p.value)
+                                          for c in ssd.system.elements for b in c.parameterBindings
+                                          for s in b.parameterValues for p in s.parameters])
+        if signs == "transformations":
+            with pytest.raises(Exception, match="fmi2GetReal failed"):  # "flange_a.f is not finite"
+                simulate_ssp(str(path), stop_time=stop, step_size=1e-4, parameter_set=values)
+            continue
+        theirs = simulate_ssp(str(path), stop_time=stop, step_size=1e-4, parameter_set=values)
+        ours = cosimulate(path, master="jacobi", step=1e-4)
+        assert ours.attrs["notes"] == [] and "energy_residual" in ours  # the reaction outputs still form bonds
+        last = 60.0 / 200.0  # the last revolution at the default 200 rpm
+        swing = lambda values, times: np.ptp(values[times >= stop - last - 1e-9])
+        ratio = swing(theirs["drill.flange_b.reaction"], theirs["time"]) / swing(
+            ours["drill.flange_b.reaction"].to_numpy(), ours["time"].to_numpy())
+        # fmpy starts every input at 0 (not at the static loads): that transient decays as
+        # exp(-zeta / 3 * w_n * t) = exp(-0.05 * 31 rad/s * 3 s), about 1 % of it by the last revolution
+        assert ratio == pytest.approx(1.0, abs=1e-2)

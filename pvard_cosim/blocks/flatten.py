@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
+from .core import Quantity
 from .errors import StructuralError
 
 VELOCITY_OUT = "velocity"  # the outside world gives the force, the model answers a velocity
@@ -65,6 +66,13 @@ def flatten(root, interface=None):
         given, answered = (flange.f, flange.v) if mode == VELOCITY_OUT else (flange.v, flange.f)
         kinds[given], kinds[answered] = "input", "output"
         flat.inputs.append(given)
+        if mode == FORCE_OUT:  # the force the connected flange takes: for importers that ignore a connection's sign
+            reaction = Quantity(root, f"{name}.reaction", "output", unit="N",
+                                description=f"force on the flange connected to {name} (minus {name}.f)")
+            reaction.symbol = sp.Dummy(f"{name}_reaction", real=True)
+            quantities[reaction.symbol], kinds[reaction.symbol] = reaction, "output"
+            flat.equations.append(reaction.symbol + flange.f)
+            flat.origins.append(f"{name}.reaction")
     flat.inputs += [s for s, kind in kinds.items() if kind == "input" and s not in flat.inputs]
     flat.outputs = [s for s, kind in kinds.items() if kind == "output"]
     return flat

@@ -6,6 +6,7 @@ Every component's parameter values are in a set of the same name (``PARAMETER_SE
 importer that applies one named set to the whole system applies all of them."""
 
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -22,12 +23,22 @@ NAMESPACES = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
 PARAMETER_SET = "parameters"
 
 
-def export_ssp(system, path, parameters=None, stop_time=5.0, step=1e-4):
+SIGNS = ("transformations", "outputs")
+
+
+def export_ssp(system, path, parameters=None, stop_time=5.0, step=1e-4, signs="transformations"):
     """Write ``system`` (with ``parameters``) as an SSP archive at ``path``, with a default
     experiment from 0 to ``stop_time`` (and, as an annotation, the fixed ``step`` the Jacobi
-    master needs there); return the path."""
+    master needs there); return the path. ``signs``: how the force links' sign (flows sum to
+    zero) is carried: "transformations", a ``ssc:LinearTransformation`` factor -1 on each; or
+    "outputs", each force link starting at the FMU's ``<flange>.reaction`` output (minus its
+    force) with no transformation and no annotation, for importers that ignore both."""
+    if signs not in SIGNS:
+        raise ValueError(f"signs = {signs!r} is not one of {', '.join(SIGNS)}")
     stop_time, _, step = check_run(stop_time, None, step)
     the_plan = plan(system, check(system, parameters))
+    if signs == "outputs":
+        the_plan.links = [_reaction(link, the_plan.variables) for link in the_plan.links]
     units = set()
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              f'<ssd:SystemStructureDescription {NAMESPACES} version="1.0" name="{system}">',
@@ -64,10 +75,14 @@ def export_ssp(system, path, parameters=None, stop_time=5.0, step=1e-4):
     for unit in sorted(u for u in units if u):
         base = " ".join(f'{k}="{v:.17g}"' if k == "factor" else f'{k}="{v}"' for k, v in BASE_UNITS.get(unit, {}).items())
         lines.append(f'    <ssc:Unit name="{unit}"><ssc:BaseUnit {base}/></ssc:Unit>')
-    lines += ["  </ssd:Units>", f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{stop_time!r}">',
-              "    <ssd:Annotations>",
-              f'      <ssc:Annotation type="org.pvard-cosim.step"><step size="{step!r}" unit="s"/></ssc:Annotation>',
-              "    </ssd:Annotations>", "  </ssd:DefaultExperiment>", "</ssd:SystemStructureDescription>", ""]
+    lines += ["  </ssd:Units>"]
+    if signs == "outputs":
+        lines += [f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{stop_time!r}"/>']
+    else:
+        lines += [f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{stop_time!r}">', "    <ssd:Annotations>",
+                  f'      <ssc:Annotation type="org.pvard-cosim.step"><step size="{step!r}" unit="s"/></ssc:Annotation>',
+                  "    </ssd:Annotations>", "  </ssd:DefaultExperiment>"]
+    lines += ["</ssd:SystemStructureDescription>", ""]
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(path, "w") as archive:
@@ -75,6 +90,16 @@ def export_ssp(system, path, parameters=None, stop_time=5.0, step=1e-4):
         for fmu in sorted(set(the_plan.components.values())):
             archive.writestr(_entry(f"resources/{fmu.name}"), fmu.read_bytes())
     return path
+
+
+def _reaction(link, variables):
+    """A force link (sign -1) as one from the source FMU's reaction output (sign +1)."""
+    if link.sign == 1.0:
+        return link
+    reaction = link.output.removesuffix(".f") + ".reaction"
+    if reaction not in variables[link.source]:
+        raise ValueError(f"{link.source}'s FMU has no output {reaction}: rebuild the FMUs (pvard-cosim build)")
+    return replace(link, output=reaction, sign=1.0)
 
 
 def _entry(name):

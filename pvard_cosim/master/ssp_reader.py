@@ -7,8 +7,9 @@ from an input or into an output, an unsupported element, an algebraic loop betwe
 give no feedthrough information.
 
 Power bonds (for the energy check) are recognised where the connections between two components
-pair a velocity one way (+1) with a force the other (-1: the flows sum to zero), by our FMUs'
-naming (``flange.v``/``flange.f``) or by the connectors' units (m/s against N)."""
+pair a velocity one way (+1) with a force the other (-1: the flows sum to zero; or +1 from an
+FMU's ``<flange>.reaction``, which is minus its force), by our FMUs' naming (``flange.v``,
+``flange.f``) or by the connectors' units (m/s against N)."""
 
 import math
 import tempfile
@@ -340,7 +341,7 @@ def _quantity(output, target):
     for name in (target.name, output.name):
         if name.endswith(".v"):
             return "velocity"
-        if name.endswith(".f"):
+        if name.endswith((".f", ".reaction")):
             return "force"
     unit = target.unit or output.unit
     return {"m/s": "velocity", "N": "force"}.get(unit, unit or target.name)
@@ -348,15 +349,21 @@ def _quantity(output, target):
 
 def _bonds(links, variables):
     """Marks the pairs of links that form a power bond: between the same two components, a
-    velocity at +1 one way and a force at -1 the other, with no offsets."""
+    velocity at +1 one way and a force the other that the flows sum to zero, with no offsets."""
     for velocity in (l for l in links if l.quantity == "velocity" and l.sign == 1.0 and l.offset == 0.0):
-        partner = [l for l in links if l.quantity == "force" and l.sign == -1.0 and l.offset == 0.0 and l.bond is None
+        partner = [l for l in links if l.quantity == "force" and _flips(l) and l.offset == 0.0 and l.bond is None
                    and (l.source, l.target) == (velocity.target, velocity.source)
                    and _port(l.output) == _port(velocity.input) and _port(l.input) == _port(velocity.output)]
         if len(partner) == 1 and velocity.bond is None:
             name = f"{velocity.source}.{_port(velocity.output)} <-> {velocity.target}.{_port(velocity.input)}"
             velocity.bond = partner[0].bond = name
     return links
+
+
+def _flips(link):
+    """Whether the input takes minus the force its source acts with: a force at -1, or an FMU's
+    reaction output (our FMUs' ``<flange>.reaction``, minus its force) at +1."""
+    return link.sign == (1.0 if link.output.endswith(".reaction") else -1.0)
 
 
 def _port(name):

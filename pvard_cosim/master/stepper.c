@@ -283,6 +283,13 @@ API void stepper_set_link(Stepper *m, size_t input, size_t output, double sign, 
     m->quantity[input] = quantity;
 }
 
+/* The force on the side that gives it, from the outputs y: its force output when the link
+ * flips it (flows sum to zero: sign -1), minus its output when that is already the reaction
+ * the other side takes as it is (sign +1). */
+static double acting_force(const Stepper *m, const Bond *b, const double *y) {
+    return -m->sign[b->force] * y[m->source[b->force]];
+}
+
 /* The value input k reads from the outputs y. */
 static double linked(const Stepper *m, size_t k, const double *y) { return m->sign[k] * y[m->source[k]] + m->offset[k]; }
 
@@ -472,7 +479,7 @@ API int stepper_start(Stepper *m) {
     update_scales(m);
     for (k = 0; k < m->n_bonds; k++) {
         const Bond *b = &m->bonds[k];
-        m->power[k] = b->source_side == 1 ? m->y[m->source[b->force]] * m->u[b->velocity]
+        m->power[k] = b->source_side == 1 ? acting_force(m, b, m->y) * m->u[b->velocity]
                                           : m->u[b->force] * m->y[m->source[b->velocity]];
     }
     return 0;
@@ -488,7 +495,7 @@ static void account_energy(Stepper *m, double h) {
     size_t k;
     for (k = 0; k < m->n_bonds; k++) {
         const Bond *b = &m->bonds[k];
-        const double v = m->y_new[m->source[b->velocity]], f = m->y_new[m->source[b->force]];
+        const double v = m->y_new[m->source[b->velocity]], f = acting_force(m, b, m->y_new);
         const double into_first = m->u_end[b->force] * v, into_second = f * m->u_end[b->velocity];
         const double into = b->source_side == 1 ? into_second : into_first;
         if (b->source_side == 0) m->energy[ENERGIES * k] += 0.5 * h * fabs(into_first + into_second);

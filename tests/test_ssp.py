@@ -34,6 +34,7 @@ def python_fmus(tmp_path_factory):
 
 def archive(folder, ssd, resources, extra=()):
     """An .ssp in ``folder``: SystemStructure.ssd and the FMUs under resources/ (and ``extra`` files)."""
+    folder.mkdir(parents=True, exist_ok=True)
     path = folder / "system.ssp"
     with zipfile.ZipFile(path, "w") as ssp:
         ssp.writestr("SystemStructure.ssd", ssd)
@@ -245,3 +246,16 @@ def test_fmpys_own_ssp_simulator_runs_the_export_whose_signs_the_fmus_carry(tmp_
         # fmpy starts every input at 0 (not at the static loads): that transient decays as
         # exp(-zeta / 3 * w_n * t) = exp(-0.05 * 31 rad/s * 3 s), about 1 % of it by the last revolution
         assert ratio == pytest.approx(1.0, abs=1e-2)
+
+
+def test_a_system_output_connector_is_recorded_under_its_name_and_a_system_input_is_refused(python_fmus, tmp_path):
+    ssd = system("default", [component("Add1", "Add.fmu", ADD), component("Gain1", "Gain.fmu", GAIN)],
+                 [connection("Gain1", "y", "Add1", "u1", 2.0, 3.0),
+                  '      <ssd:Connection startElement="Add1" startConnector="y" endConnector="total">\n'
+                  '        <ssc:LinearTransformation factor="0.5" offset="1.0"/>\n      </ssd:Connection>\n'])
+    path = archive(tmp_path, ssd, {"Add.fmu": python_fmus["Add"], "Gain.fmu": python_fmus["Gain"]})
+    result = cosimulate(path, master="jacobi", parameters={"Gain1.u": 1.0})
+    np.testing.assert_allclose(result["total"].iloc[1:], 0.5 * (2.0 * 1.0 + 3.0) + 1.0)
+    fed = ssd.replace('startElement="Gain1" startConnector="y"', 'startConnector="drive"')
+    with pytest.raises(SSPError, match="starts at the system's input 'drive', which nothing outside feeds"):
+        cosimulate(archive(tmp_path / "b", fed, {"Add.fmu": python_fmus["Add"], "Gain.fmu": python_fmus["Gain"]}))

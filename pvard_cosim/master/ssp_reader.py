@@ -47,6 +47,7 @@ class System:
     links: list                     # [Link]
     bindings: dict                  # name -> {variable: value}, the file's parameter values
     connectors: list                # ["component.connector"], the file's declared connectors
+    system_outputs: dict            # the system's own output connectors: name -> (offset, {source: factor})
     stop_time: float = None
     step: float = None
     notes: list = field(default_factory=list)
@@ -109,18 +110,18 @@ def _read(path, mtime, size):
         name = element.get("name")
         connectors += [f"{name}.{c.get('name')}" for c in _connectors(path, element, name, variables[name])]
         bindings[name] = _bindings(path, folder, element, name, variables[name], units)
-    links = _links(path, system, components, variables, units)
+    links, system_outputs = _links(path, system, components, variables, units)
     _refuse_algebraic_loops(path, links, components, variables)
     stop_time, step, notes = _experiment(root)
     return System(path, system.get("name") or root.get("name") or path.stem, components, variables,
-                  _bonds(links, variables), bindings, connectors, stop_time, step, notes)
+                  _bonds(links, variables), bindings, connectors, system_outputs, stop_time, step, notes)
 
 
 def plan_of(system, parameters=None, output=None):
     """The :class:`Plan` of a read SSP with ``parameters`` ({"component.variable": value}: a
     parameter or an unconnected input's start, checked against the FMU's declaration) over the
-    file's own, recording ``output``
-    (["component.variable"], default: every declared connector, else every connected one)."""
+    file's own, recording ``output`` (["component.variable"], or a system output connector's
+    name; default: the system's outputs and every declared connector, else every connected one)."""
     values = {name: dict(bound) for name, bound in system.bindings.items()}
     for full, value in (parameters or {}).items():
         component, variable = _split(system, full, "parameter")
@@ -133,8 +134,11 @@ def plan_of(system, parameters=None, output=None):
         values[component][variable] = check_declared(declaration(full, declared), value)
     names = list(output) if output is not None else system.connectors or sorted(
         {f"{l.source}.{l.output}" for l in system.links} | {f"{l.target}.{l.input}" for l in system.links})
-    outputs = {}
+    outputs = {} if output is not None else dict(system.system_outputs)
     for full in names:
+        if full in system.system_outputs:
+            outputs[full] = system.system_outputs[full]
+            continue
         component, variable = _split(system, full, "output")
         if system.variables[component][variable].type not in ("Real", "Integer"):
             raise SSPError(f"{full} is a {system.variables[component][variable].type}: only Real and Integer "
@@ -285,16 +289,25 @@ def _conversion(path, label, given, wanted, units):
 
 
 def _links(path, system, components, variables, units):
-    """[Link] of every connection, each input fed once."""
+    """([Link] of every connection between components, each input fed once; {system output:
+    (offset, {(component, variable): factor})} of those that end on the system's connectors)."""
     block = _child(system, "Connections")
-    links, fed = [], {}
+    links, fed, system_outputs = [], {}, {}
     for connection in _children(block, "Connection") if block is not None else []:
         start, end = connection.get("startElement"), connection.get("endElement")
-        ends = (f"{start}.{connection.get('startConnector')}", f"{end}.{connection.get('endConnector')}")
+        ends = tuple(f"{element}.{connector}" if element else connector for element, connector in
+                     ((start, connection.get("startConnector")), (end, connection.get("endConnector"))))
         label = f"the connection {ends[0]} -> {ends[1]}"
-        if not start or not end:
-            raise SSPError(f"{path}: {label} ends on the system's own connector; only connections between "
-                           "components are supported")
+        if not start:
+            raise SSPError(f"{path}: {label} starts at the system's input {connection.get('startConnector')!r}, "
+                           "which nothing outside feeds; connect a component's output there")
+        if not end:  # a system output: recorded under its own name
+            variable = variables.get(start, {}).get(connection.get("startConnector"))
+            if variable is None:
+                raise SSPError(f"{path}: {label}: there is no variable {ends[0]}")
+            factor, offset = _transformation(path, label, connection)
+            system_outputs[connection.get("endConnector")] = (offset, {(start, variable.name): factor})
+            continue
         for element, connector in ((start, connection.get("startConnector")), (end, connection.get("endConnector"))):
             if element not in variables:
                 raise SSPError(f"{path}: {label}: there is no component {element!r}")
@@ -310,19 +323,24 @@ def _links(path, system, components, variables, units):
         if ends[1] in fed:
             raise SSPError(f"{path}: {ends[1]} is fed twice, by {fed[ends[1]]} and by {ends[0]}")
         fed[ends[1]] = ends[0]
-        factor, offset = 1.0, 0.0
-        for transformation in (c for c in connection if _local(c.tag).endswith("Transformation")):
-            if _local(transformation.tag) != "LinearTransformation":
-                raise SSPError(f"{path}: {label} has a {_local(transformation.tag)}; only LinearTransformation "
-                               "is supported")
-            factor, offset = float(transformation.get("factor", 1.0)), float(transformation.get("offset", 0.0))
+        factor, offset = _transformation(path, label, connection)
         if output.unit != target.unit and output.unit and target.unit \
                 and connection.get("suppressUnitConversion") != "true":
             scale, shift = _conversion(path, label, output.unit, target.unit, units)
             factor, offset = factor * scale, offset * scale + shift
         links.append(Link(start, output.name, end, target.name, factor, None, offset,
                           _quantity(output, target)))
-    return links
+    return links, system_outputs
+
+
+def _transformation(path, label, connection):
+    """(factor, offset) of a connection's LinearTransformation (1, 0 without one)."""
+    factor, offset = 1.0, 0.0
+    for transformation in (c for c in connection if _local(c.tag).endswith("Transformation")):
+        if _local(transformation.tag) != "LinearTransformation":
+            raise SSPError(f"{path}: {label} has a {_local(transformation.tag)}; only LinearTransformation is supported")
+        factor, offset = float(transformation.get("factor", 1.0)), float(transformation.get("offset", 0.0))
+    return factor, offset
 
 
 def _fmu_units(components):

@@ -152,14 +152,20 @@ def check_run(stop_time, output_interval=None, step=None):
     stop_time = check_time("stop_time", stop_time)
     if step is not None:
         step = check_time("step", step)
+        if step > stop_time:
+            raise ValueError(f"step = {step:g} s is longer than the run, stop_time = {stop_time:g} s")
     if output_interval is not None:
         output_interval = check_time("output_interval", output_interval)
-    interval = output_interval or step
+    check_rows(stop_time, output_interval or step)
+    return stop_time, output_interval, step
+
+
+def check_rows(stop_time, interval):
+    """No more rows to record than :data:`MAX_ROWS` at one per ``interval`` [s] (None: unknown yet)."""
     if interval is not None and stop_time / interval > MAX_ROWS:
         raise ValueError(f"stop_time = {stop_time:g} s at {interval:g} s per row is {stop_time / interval:.3g} rows "
                          f"(about {stop_time / interval * 80 / 1e9:.3g} GB); at most {MAX_ROWS:.0e}: "
                          "shorten the run or raise output_interval")
-    return stop_time, output_interval, step
 
 
 def check_speed_range(rpm):

@@ -22,6 +22,7 @@ from .master import MASTERS, Diverged, cosimulate
 
 STEPS = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 4e-3)
 OUTPUTS = ("x_top", "delta_stack", "F_bit")
+ACCURATE = 0.1  # amplitude error a run is reported "ok" within; beyond, the report marks it
 
 
 @dataclass(frozen=True)
@@ -145,17 +146,28 @@ def run_case(case, steps=STEPS, masters=tuple(MASTERS), progress=print):
                 row["status"] = "ok"
             except Diverged as error:
                 row["status"] = f"diverged: {error}"
-            progress(f"  {master:12s} H = {step:g} s: {row.get('amplitude_error', math.nan):.2e} ({row['status'][:60]})")
+            except ValueError as error:  # a step the excitation or the run's length refuses
+                row["status"] = f"refused: {error}"
+            progress(f"  {master:12s} H = {step:g} s: {row.get('amplitude_error', math.nan):.2e} ({verdict(row)[:60]})")
             rows.append(row)
     table = pd.DataFrame(rows)
-    table["order"] = table.groupby("master", group_keys=False).apply(_orders, include_groups=False)
+    table["order"] = _orders(table)
     return table
 
 
-def _orders(group):
-    """Observed order between successive steps: log(e2/e1)/log(h2/h1) of the x_top max error."""
-    error, step = group.get("x_top_max", pd.Series(np.nan, index=group.index)), group["step"]
-    return np.log(error / error.shift(1)) / np.log(step / step.shift(1))
+def verdict(row):
+    """What a run's row says: its status, and whether its amplitude is within ACCURATE."""
+    if row["status"] != "ok":
+        return row["status"]
+    return "ok" if row["amplitude_error"] <= ACCURATE else f"ran, amplitude off by {row['amplitude_error']:.0%}"
+
+
+def _orders(table):
+    """Observed order between successive steps of each master: log(e2/e1)/log(h2/h1) of the x_top max error."""
+    if "x_top_max" not in table:  # no run ran
+        return pd.Series(np.nan, index=table.index)
+    before = table.groupby("master")[["x_top_max", "step"]].shift(1)
+    return np.log(table["x_top_max"] / before["x_top_max"]) / np.log(table["step"] / before["step"])
 
 
 def report(tables, out):
@@ -184,9 +196,9 @@ def report(tables, out):
             cells = [r["master"], f"{r['step']:g}"] + [_number(r.get(k)) for k in
                      ("x_top_max", "delta_stack_max", "F_bit_max", "amplitude_error", "order", "energy_error")]
             cells += [_count(r.get("steps")), _count(r.get("rejected")), _number(r.get("wall_time"), ".2f"),
-                      r["status"] if r["status"] == "ok" else "**" + r["status"] + "**"]
+                      "ok" if verdict(r) == "ok" else "**" + verdict(r) + "**"]
             lines.append("| " + " | ".join(cells) + " |")
-        failing = sorted(set(part.loc[(part["status"] != "ok") | (part["amplitude_error"] > 0.1), "master"]))
+        failing = sorted(set(part.loc[(part["status"] != "ok") | (part["amplitude_error"] > ACCURATE), "master"]))
         lines += ["", _target_line(case, part), ""]
         if failing:
             lines += [f"Fails here at some step (diverged, or amplitude off by more than 10 %): {', '.join(failing)}.", ""]

@@ -8,11 +8,12 @@ import warnings
 import numpy as np
 
 from ..interrupted import Interrupted
-from ..parameters import check, check_run, check_time
+from ..parameters import check, check_rows, check_run, check_time
 from .algorithms import DEFAULT, MASTERS, Master, master_class
 from .coupled import Diverged
 from .energy import ENERGY_TOLERANCE
-from .coupling import plan, system_plan
+from .coupling import plan, system_defaults, system_plan
+from .excitation import period, step_for
 from .replace import replaced
 from .ssp import export_ssp
 from .ssp_reader import SSPError, is_ssp, plan_of
@@ -60,21 +61,29 @@ def cosimulate(system, *, master=DEFAULT, step=None, stop_time=None, parameters=
     if output is not None:
         raise ValueError(f"output = {output!r}: a system's outputs are fixed ({system}); output names the variables "
                          "to record of an SSP")
-    check_run(stop_time, output_interval, step or kind.default_step)
-    the_plan, notes = replaced(plan(system, check(system, parameters)), replace)
+    stop_time, output_interval, step = check_run(stop_time, output_interval, step)
+    values = check(system, parameters)
+    step = step_for(period({**system_defaults(system), **values}), step, kind.default_step)
+    check_rows(stop_time, output_interval or step)
+    the_plan, notes = replaced(plan(system, values), replace)
     if notes:
         warnings.warn("; ".join(notes), stacklevel=2)
     return _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, master,
                 as_frame, notes)
 
 
-def simulate_system_fmu(system, *, stop_time, parameters=None, output_interval=1e-3, until=None, every=None,
+def simulate_system_fmu(system, *, stop_time, parameters=None, output_interval=None, until=None, every=None,
                         as_frame=True):
     """The system FMU alone, stepped at ``output_interval`` by the same compiled loop as
     :func:`cosimulate` (its RODAS4 integrates across the steps): the physical floor of the
-    co-simulation, same frame and checks. ``parameters``: the system FMU's names."""
-    check_run(stop_time, output_interval)
-    return _run(master_class(DEFAULT), system_plan(system, check(system, parameters)), output_interval, None, None, None, stop_time,
+    co-simulation, same frame and checks. ``parameters``: the system FMU's names. The default
+    interval is 1 ms, finer where the rock's excitation needs it (as :func:`cosimulate`'s step)."""
+    stop_time, output_interval, _ = check_run(stop_time, output_interval)
+    values = check(system, parameters)
+    output_interval = step_for(period({**system_defaults(system), **values}), output_interval, 1e-3,
+                               "output_interval")
+    check_rows(stop_time, output_interval)
+    return _run(master_class(DEFAULT), system_plan(system, values), output_interval, None, None, None, stop_time,
                 until, every, "system FMU", as_frame)
 
 

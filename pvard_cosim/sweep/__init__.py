@@ -20,6 +20,7 @@ from fmpy.fmi1 import FMICallException
 
 from ..engines import SWEEP
 from ..master.algorithms import DEFAULT as MASTER
+from ..master.excitation import SAMPLES, sampling_step
 from ..modes import modes, periodic_start
 from ..interrupted import Interrupted
 from ..parameters import check_points, check_time
@@ -32,9 +33,6 @@ ENGINES = SWEEP
 STARTS = ("periodic", "rest")  # on the linearised periodic response, or at static equilibrium
 MAX_TIME = 40.0  # s, or the revolutions the settle rule needs: a point not settled by then is unsettled
 STATIC_TIME = 1.0  # s: an unexcited point stays at its static equilibrium; this long shows it
-# Samples per revolution, at least: the peak between two samples is missed by at most
-# 1 - cos(pi / SAMPLES) of the amplitude (0.05 %).
-SAMPLES = 100
 MAX_POINTS = 1_000_000  # a larger grid is split by the user: its points alone take gigabytes
 LARGE = 200  # points: a sweep this large says what it will cost before it starts
 # Seconds of one core per point at the inferred operating point, from bench/bench_sweep.py on
@@ -113,12 +111,6 @@ def failed_row(point, why):
     return {**point, **{m: math.nan for m in METRICS}, **dict.fromkeys(FLAGS, False),
             "simulated_time": math.nan, "macro_steps": math.nan, "fmu_steps": math.nan, "error": str(why),
             "point_key": key(point)}
-
-
-def sampling_step(period, step):
-    """The step that puts a whole number of samples, at least SAMPLES, into each revolution and
-    is no coarser than ``step``: every revolution then starts on a sample."""
-    return period / max(SAMPLES, math.ceil(period / step - 1e-9))
 
 
 def _cost(frame):

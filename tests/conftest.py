@@ -1,8 +1,29 @@
 """Shared fixtures."""
 
+from ctypes import byref
+
 import pytest
+from fmpy.fmi1 import printLogMessage
+from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.logging import addLoggerProxy
 
 from fmu_helpers import Instance
+
+# fmpy formats an FMU's variadic log messages in C (fmpy/logging) and passes the text on to ONE
+# process-wide Python logger: the last one given to addLoggerProxy, which fmpy's simulate_fmu(
+# logger=...) and our fmu_helpers call with a callback that dies with the run. An FMU later
+# instantiated with fmpy's default callbacks (fmpy's own simulate_ssp, in test_ssp) that logs
+# then calls freed memory: a segfault that depends on the order the tests ran in. After every
+# test that proxy is pointed back at a logger that lives as long as the test process.
+PRINT = fmi2CallbackLoggerTYPE(printLogMessage)
+
+
+@pytest.fixture(autouse=True)
+def fmpy_log_proxy_restored():
+    yield
+    restore = fmi2CallbackFunctions()
+    restore.logger = PRINT
+    addLoggerProxy(byref(restore))
 
 
 @pytest.fixture

@@ -42,13 +42,14 @@ again on a finer grid around their best speed.
 import itertools
 import math
 import os
+from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
 
 from . import sweep
 from .modes import modes
-from .parameters import check_points, check_speed_range
+from .parameters import check_grid, check_points, check_speed_range, check_value, check_values, shown
 from .physics import weight_on_bit
 from .orbits import frequency_response
 from .orbits.response import stable_amplitudes
@@ -65,6 +66,10 @@ MU = 0.1      # edge and surface friction of lubricated steel discs (docs/fricti
 TOLERANCES = {"rpm": 0.03, "zeta": 0.2, "amplitude": 0.2}  # of the nominal, either side
 BAND_WINDOW = 0.15  # beyond the speed interval, where a bistable band's folds are looked for
 MAX_ROBUST = 400    # candidates judged at most (the bound stops far sooner)
+# settings searched at most: each is checked by the physics (~6 ms) and linearised before any
+# run, so 1e4 take about a minute before the first co-simulation (the default SDS search is 1323)
+MAX_SETTINGS = 10_000
+GIVEN_APART = {"rpm": "rpm (or speeds)", "amplitude": "amplitude", "mu_e": "mu", "mu_s": "mu"}
 REFINE = 5    # best settings refined
 FINE = 9      # speeds of the refinement, over a quarter of the range around the best
 CONSTRAINTS = ("flat", "lift_off", "bit_contact_lost", "over_stroke", "fatigue_limited")
@@ -81,24 +86,26 @@ def advise(system, *, rpm=(250.0, 350.0), speeds=None, hours=100.0, amplitude=0.
     ``speeds``: a rig with fixed speeds (the SDS's 300 and 600 rpm) instead of a range.
     ``robust=False`` ranks by the nominal index alone (no candidate judged at the tolerances).
     ``attrs``: settings, infeasible, pruned, evaluated, judged (counts), ``definition``."""
-    if system not in SETTINGS:
-        raise ValueError(f"advise: system {system!r} is not one of {', '.join(SETTINGS)} (a tool to set)")
+    if not isinstance(system, str) or system not in SETTINGS:
+        raise ValueError(f"advise: system {shown(system)} is not one of {', '.join(SETTINGS)} (a tool to set)")
     low, high, targets = _speeds(rpm, speeds)
-    if not (isinstance(hours, (int, float)) and math.isfinite(hours) and hours > 0):
-        raise ValueError(f"hours = {hours!r} must be a finite number of hours > 0")
+    if isinstance(hours, bool) or not (isinstance(hours, (int, float)) and math.isfinite(hours) and hours > 0):
+        raise ValueError(f"hours = {shown(hours)} must be a finite number of hours > 0")
     tolerances = {name: _tolerance(name, value) for name, value in
                   (("rpm", rpm_tolerance), ("zeta", zeta_tolerance), ("amplitude", amplitude_tolerance))}
     mu_e, mu_s = _friction(mu)
-    ranges = {**SETTINGS[system], **(settings or {})}
+    fixed = check_values(system, {"amplitude": amplitude, "mu_e": mu_e, "mu_s": mu_s})
+    ranges = _ranges(system, settings)
     names = list(ranges)
-    fixed = {"amplitude": amplitude, "mu_e": mu_e, "mu_s": mu_s}
     candidates = [dict(zip(names, values), **fixed) for values in itertools.product(*ranges.values())]
-    feasible = []
+    feasible, refusal = [], None
     for candidate in candidates:
         try:
             feasible += check_points(system, [{**candidate, "rpm": low}])
-        except ValueError:
-            continue
+        except ValueError as error:
+            refusal = refusal or error
+    if not feasible:
+        raise ValueError(f"none of the {len(candidates)} settings is feasible; the first: {refusal}")
     kept, speeds_of = [], {}
     for setting in feasible:
         mode = modes(system, setting).iloc[0]
@@ -140,6 +147,27 @@ def _speeds(rpm, speeds):
             raise ValueError(f"speeds = {speeds!r} must be one or more rotary speeds > 0 [rpm]")
         return targets[0], targets[-1], targets
     return (*check_speed_range(rpm), None)
+
+
+def _ranges(system, settings):
+    """The values searched per setting: the system's defaults, updated by ``settings``; every
+    name a parameter of ``system`` other than those advise takes apart, every value checked as
+    every entry point checks it, and at most MAX_SETTINGS combinations."""
+    ranges = dict(SETTINGS[system])
+    if settings is not None and not isinstance(settings, Mapping):
+        raise ValueError(f"settings = {shown(settings)} must be a table of parameter -> list of values")
+    if settings:
+        for name in settings:
+            if name in GIVEN_APART:
+                raise ValueError(f"settings: {name} is advise's own argument {GIVEN_APART[name]}, not a tool setting")
+        ranges.update(check_grid(settings, MAX_SETTINGS, "settings"))
+    for name, values in ranges.items():
+        for value in values:
+            check_value(system, name, value)
+    count = math.prod(len(v) for v in ranges.values())
+    if count > MAX_SETTINGS:
+        raise ValueError(f"the search has {count:.3g} settings; at most {MAX_SETTINGS:.0e}: narrow a setting's values")
+    return ranges
 
 
 def _tolerance(name, value):

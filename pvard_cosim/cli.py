@@ -2,6 +2,7 @@
 
 import argparse
 import csv
+import os
 import sys
 from pathlib import Path
 
@@ -196,8 +197,14 @@ def cmd_simulate(args):
         raise ValueError(f"--reference solves one of {', '.join(SYSTEMS)}; an SSP has no reference ODE")
     if not ssp and args.output:
         raise ValueError(f"--output names the variables to record of an SSP; {args.system}'s outputs are fixed")
+    if args.reference and (args.step is not None or args.tolerance is not None):
+        raise ValueError("--step and --tolerance are the co-simulation's; the reference integrates adaptively to its "
+                         "own tight tolerance")
     stop_time = args.stop_time if args.stop_time is not None or ssp else DEFAULT_STOP_TIME
     out = writable_file(args.out)
+    if args.plot and out.with_suffix(".png") == out:
+        raise ValueError(f"--out {args.out}: the rows are written there as CSV and the plot beside them as .png; "
+                         "name the CSV (e.g. result.csv)")
     try:
         if args.reference:
             result = reference.solve(args.system, stop_time=stop_time, parameters=parameters)
@@ -309,8 +316,11 @@ def cmd_sweep(args):
                                  bistable=not replace, replace=replace or None)
         tables.append(table.assign(system=system))
         print(store)
+    # against rpm where the grid sweeps it, else against the first swept parameter that is neither curves nor panels
+    x = next((n for n in ["rpm", *config["grid"]] if n in config["grid"] and n not in (config["curves"], config["panels"])),
+             next(iter(config["grid"])))
     print(plots.sweep_figure(pd.concat(tables, ignore_index=True), out / f"{name}.png", f"{' vs '.join(systems)} ({name})",
-                             config["curves"], config["panels"], system=True))
+                             config["curves"], config["panels"], x=x, system=True))
 
 
 def cmd_modes(args):
@@ -331,6 +341,8 @@ def cmd_map(args):
     from . import sweep
     from .modes import modes
 
+    if args.x == args.y:
+        raise ValueError(f"--x and --y are both {args.x}: a map needs two parameters")
     grid = {args.x: np.linspace(*args.x_range, args.points).tolist(), args.y: np.linspace(*args.y_range, args.points).tolist()}
     base = dict(args.set or [])
     points = sweep.points_of(args.system, grid, base)
@@ -398,7 +410,9 @@ def _setting(text):
     try:
         if ":" in values:
             low, high = (int(v) for v in values.split(":"))
-            return name, list(range(low, high + 1))
+            if low > high:
+                raise argparse.ArgumentTypeError(f"--setting {name}={values}: LOW is above HIGH")
+            return name, range(low, high + 1)  # a range: a huge one is refused by its length, not listed
         return name, [float(v) for v in values.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"--setting {name}: {values!r} is not LOW:HIGH whole numbers or "
@@ -439,8 +453,15 @@ def cmd_advise(args):
                               f"a = {args.amplitude * 1e3:g} mm, {args.hours:g} h required"))
 
 
+class Parser(argparse.ArgumentParser):
+    """A bad argument is one line, as every other user error (the usage is one --help away)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser():
-    parser = argparse.ArgumentParser(prog="pvard-cosim", description=__doc__)
+    parser = Parser(prog="pvard-cosim", description=__doc__)
     verbs = parser.add_subparsers(dest="verb", required=True)
 
     curve = verbs.add_parser("spring-curve", help="load-deflection curves of a disc-spring stack (CSV + PNG)")
@@ -559,17 +580,22 @@ def build_parser():
 
     study = verbs.add_parser("study", help="the main job: every report, into one folder")
     study.add_argument("--out", default="results", help="output folder (default results)")
-    study.add_argument("--rpm-step", type=int, default=10, help="rotary-speed spacing of the sweep (default 10 rpm)")
+    study.add_argument("--rpm-step", type=_count, default=10, help="rotary-speed spacing of the sweep (default 10 rpm)")
     study.add_argument("--scheduler", help="as for sweep (default: a local process pool)")
     study.set_defaults(run=cmd_study)
     return parser
 
 
+MADE = []  # folders this command made: removed again, if still empty, when it ends in a user error
+
+
 def writable_folder(path):
     """``path`` as a folder a command can write into, made if missing: checked before any work."""
     folder = Path(path)
+    missing = [p for p in (folder, *folder.parents) if not p.exists()]
     try:
         folder.mkdir(parents=True, exist_ok=True)
+        MADE.extend(missing)
         probe = folder / ".pvard-cosim-writable"
         probe.write_bytes(b"")
         probe.unlink()
@@ -579,22 +605,47 @@ def writable_folder(path):
 
 
 def writable_file(path):
-    """``path`` as a file a command can write, its folder made if missing: checked before any work."""
+    """``path`` as a file a command can write (its name, and the file itself where it exists),
+    its folder made if missing: checked before any work."""
     file = Path(path)
-    if file.is_dir():
-        raise ValueError(f"--out {path}: is a folder; give a file name")
     writable_folder(file.parent)
+    try:
+        if file.is_dir():
+            raise ValueError(f"--out {path}: is a folder; give a file name")
+        if file.exists():
+            if not os.access(file, os.W_OK):
+                raise PermissionError(13, "it is read-only")
+        else:
+            file.write_bytes(b"")
+            file.unlink()
+    except OSError as error:
+        raise ValueError(f"--out {path}: cannot write it ({error.strerror or error})") from None
     return file
+
+
+def _unmake():
+    """The folders this command made and left empty, removed (deepest first)."""
+    for folder in MADE:
+        try:
+            folder.rmdir()
+        except OSError:  # not empty (something was written), or gone
+            pass
+    MADE.clear()
 
 
 def main(argv=None):
     """Run one verb: 0 on success; a user error (bad value, file, configuration) or a run that
     failed is one line on stderr and exit code 2; Ctrl-C keeps what was done, says where, 130."""
-    args = build_parser().parse_args(argv)
+    MADE.clear()
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as parsed:  # --help, or a bad argument (one line already printed)
+        return parsed.code
     try:
         args.run(args)
     except (ValueError, RuntimeError, OSError) as error:
         print(f"pvard-cosim {args.verb}: error: {error}", file=sys.stderr)
+        _unmake()
         return 2
     except KeyboardInterrupt as stopped:
         print(f"pvard-cosim {args.verb}: {stopped or 'interrupted'}", file=sys.stderr)

@@ -10,14 +10,18 @@ whole where the model says Integer, inside the declared range, and the physics m
 :mod:`pvard_cosim.physics` say so).
 """
 
+import itertools
 import math
 import numbers
+import reprlib
+from collections.abc import Iterable, Mapping, Sized
 from dataclasses import dataclass
 from functools import lru_cache
 
 # What one run may record: rows x about ten columns x 8 bytes, ~1 GB. A longer run is refused
 # before it starts; a coarser output interval makes it fit.
 MAX_ROWS = 10_000_000
+INT_MIN, INT_MAX = -2**31, 2**31 - 1  # an fmi2Integer
 
 
 @dataclass(frozen=True)
@@ -30,13 +34,19 @@ class Declared:
     unit: str
 
     def range(self):
-        return f"{'(' if self.low_open else '['}{self.low:g}, {self.high:g}{')' if math.isinf(self.high) else ']'}"
+        low, high = (f"{v:g}" if math.isinf(v) or not self.integer else str(int(v)) for v in (self.low, self.high))
+        return f"{'(' if self.low_open else '['}{low}, {high}{')' if math.isinf(self.high) else ']'}"
 
 
 def declaration(name, variable, strict=False):
-    """The :class:`Declared` of an FMU's ScalarVariable (fmpy's), under ``name``."""
-    return Declared(name, variable.type == "Integer", -math.inf if variable.min is None else float(variable.min),
-                    math.inf if variable.max is None else float(variable.max), strict, variable.unit or "1")
+    """The :class:`Declared` of an FMU's ScalarVariable (fmpy's), under ``name``; an Integer's
+    range is at most what an fmi2Integer (32 bits) holds."""
+    low = -math.inf if variable.min is None else float(variable.min)
+    high = math.inf if variable.max is None else float(variable.max)
+    integer = variable.type == "Integer"
+    if integer:
+        low, high = max(low, INT_MIN), min(high, INT_MAX)
+    return Declared(name, integer, low, high, strict, variable.unit or "1")
 
 
 @lru_cache(maxsize=None)
@@ -51,13 +61,25 @@ def declared(system):
     return {name: declaration(name, variables[name], name in strict) for name in coupling["parameters"]}
 
 
+def check_system(system):
+    """``system`` if it names one of our systems, or ValueError naming the ones there are."""
+    from .master.coupling import systems
+
+    known = systems()
+    if isinstance(system, str) and system in known:
+        return system
+    close = [k for k in known if isinstance(system, str) and k.lower() == system.strip().lower()]
+    hint = f" (did you mean {close[0]}?)" if close else ""
+    raise ValueError(f"system {shown(system)} is not one of {', '.join(known)}{hint}")
+
+
 def top_level(system):
     return [n for n in declared(system) if "." not in n]
 
 
 def check_value(system, name, value):
     """``value`` of parameter ``name`` as the model takes it (int for an Integer), or ValueError."""
-    known = declared(system)
+    known = declared(check_system(system))
     if name not in known:
         raise ValueError(f"{system} has no parameter {name!r}; it has {', '.join(top_level(system))} "
                          "(and the paths of its components' parameters, e.g. top.s_start)")
@@ -70,8 +92,11 @@ def check_declared(spec, value):
     name = spec.name
     kind = "a whole number" if spec.integer else "a number"
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{name} = {value!r} must be {kind} in {spec.range()}")
-    value = float(value)
+        raise ValueError(f"{name} = {shown(value)} must be {kind} in {spec.range()}")
+    try:
+        value = float(value)
+    except OverflowError:  # an int beyond any float
+        value = math.inf if value > 0 else -math.inf
     below = value <= spec.low if spec.low_open else value < spec.low
     if not math.isfinite(value) or below or value > spec.high:
         raise ValueError(f"{name} = {value:g} is outside the allowed range {spec.range()}")
@@ -84,6 +109,9 @@ def check_declared(spec, value):
 
 def check_values(system, parameters):
     """Every value of ``parameters`` checked by :func:`check_value`; the physics not yet."""
+    check_system(system)
+    if parameters is not None and not isinstance(parameters, Mapping):
+        raise ValueError(f"parameters = {shown(parameters)} must be a table of name -> value, e.g. {{'I': 20}}")
     return {name: check_value(system, name, value) for name, value in (parameters or {}).items()}
 
 
@@ -108,18 +136,53 @@ def check_physics(system, values):
     make(system, {n: v for n, v in values.items() if "." not in n or n in own})
 
 
+def shown(value):
+    """``value`` as an error message shows it: its repr, cut short where long or deeply nested."""
+    return reprlib.repr(value)
+
+
+def check_grid(grid, limit, what="grid"):
+    """``grid`` (parameter -> values) as parameter -> list of distinct values, its full factorial
+    at most ``limit`` points; refused, naming the entry, before more than ``limit`` values of an
+    entry are materialised (a range or a generator of 1e12 speeds is refused, not listed)."""
+    if not isinstance(grid, Mapping) or not grid:
+        raise ValueError(f"{what} = {shown(grid)} must be a non-empty table of parameter -> list of values")
+    lists = {}
+    for name, values in grid.items():
+        if isinstance(values, (str, bytes, Mapping)) or not isinstance(values, Iterable):
+            raise ValueError(f"{what}[{name!r}] = {shown(values)} must be a non-empty list of values")
+        listed = list(itertools.islice(values, limit + 1)) if not isinstance(values, Sized) or len(values) <= limit \
+            else values
+        if len(listed) > limit:
+            raise ValueError(f"{what}[{name!r}] has more than {limit:.0e} values, the most the {what} takes: split it")
+        if not listed:
+            raise ValueError(f"{what}[{name!r}] = {shown(values)} must be a non-empty list of values")
+        numbers_seen = [float(v) for v in listed if isinstance(v, numbers.Real) and not isinstance(v, bool)]
+        if len(set(numbers_seen)) < len(numbers_seen):
+            twice = next(v for v in numbers_seen if numbers_seen.count(v) > 1)
+            raise ValueError(f"{what}[{name!r}] lists {twice:g} more than once: each value is run once")
+        lists[name] = listed
+    count = math.prod(len(v) for v in lists.values())
+    if count > limit:
+        raise ValueError(f"the {what} has {count:.3g} points; at most {limit:.0e}: split it")
+    return lists
+
+
 def check_points(system, points):
     """Each point of a sweep checked as :func:`check`, quickly for large grids: every distinct
     value once, the physics once per setting of the coupled parameters. Returns the points as
     the model takes them; the first bad one is refused, named by its position."""
-    seen_values, seen_settings, checked = {}, set(), []
+    seen_values, seen_settings, seen_points, checked = {}, set(), {}, []
     for index, point in enumerate(points):
         try:
             if not isinstance(point, dict):
-                raise ValueError(f"a point must be a dict of parameter values, not {point!r}")
+                raise ValueError(f"a point must be a dict of parameter values, not {shown(point)}")
             values = {}
             for name, value in point.items():
-                token = (name, type(value).__name__, repr(value))
+                if not isinstance(value, (numbers.Number, str)):  # a list, a dict...: refused, not cached
+                    values[name] = check_value(system, name, value)
+                    continue
+                token = (name, type(value).__name__, value)
                 if token not in seen_values:
                     seen_values[token] = check_value(system, name, value)
                 values[name] = seen_values[token]
@@ -128,6 +191,10 @@ def check_points(system, points):
             if token not in seen_settings:
                 check_physics(system, setting)
                 seen_settings.add(token)
+            token = tuple(sorted(values.items()))
+            if token in seen_points:
+                raise ValueError(f"it repeats point {seen_points[token] + 1}: each point is run once")
+            seen_points[token] = index
         except ValueError as error:
             raise ValueError(f"point {index + 1} of {len(points)} ({_shown(point)}): {error}") from None
         checked.append(values)
@@ -135,7 +202,7 @@ def check_points(system, points):
 
 
 def _shown(point):
-    return ", ".join(f"{n} = {v!r}" for n, v in point.items()) if isinstance(point, dict) else repr(point)
+    return ", ".join(f"{n} = {shown(v)}" for n, v in point.items()) if isinstance(point, dict) else shown(point)
 
 
 def check_time(name, value, *, zero=False):
@@ -171,9 +238,11 @@ def check_rows(stop_time, interval):
 def check_speed_range(rpm):
     """(low, high) [rpm] of a speed range: two finite numbers, 0 < low < high."""
     try:
+        if isinstance(rpm, (str, bytes)) or any(isinstance(v, (str, bool)) for v in rpm):
+            raise TypeError
         low, high = (float(v) for v in rpm)
     except (TypeError, ValueError):
-        raise ValueError(f"rpm = {rpm!r} must be a range (low, high) [rpm]") from None
+        raise ValueError(f"rpm = {shown(rpm)} must be a range (low, high) [rpm]") from None
     if not (math.isfinite(low) and math.isfinite(high) and 0 < low < high):
         raise ValueError(f"rpm = ({low:g}, {high:g}) must be a range 0 < low < high [rpm]")
     return low, high

@@ -102,6 +102,9 @@ def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=N
         for name in ("rpm", "amplitude"):
             if name in part:
                 part = part[part[name] > 0]
+        if part.empty:  # every point unexcited or failed: the rows say why; nothing to draw here
+            ax.text(0.5, 0.5, "no excited point ran to a result", ha="center", va="center", transform=ax.transAxes)
+            continue
         groups = part.groupby(curves, sort=True) if curves else [(None, part)]
         for value, rows in groups:
             rows = rows.sort_values(x)

@@ -21,8 +21,8 @@ INF, NAN = math.inf, math.nan
 
 
 @pytest.mark.parametrize("parameters, message", [
-    ({"I": 2.5}, r"I = 2.5 must be a whole number in \[1, inf\)"),
-    ({"I": "20"}, r"I = '20' must be a whole number in \[1, inf\)"),
+    ({"I": 2.5}, r"I = 2.5 must be a whole number in \[1, 2147483647\]"),
+    ({"I": "20"}, r"I = '20' must be a whole number in \[1, 2147483647\]"),
     ({"I": True}, r"I = True must be a whole number"),
     ({"zeta": INF}, r"zeta = inf is outside the allowed range \[0, inf\)"),
     ({"zeta": NAN}, r"zeta = nan is outside the allowed range"),

@@ -130,7 +130,7 @@ def test_an_fmu_that_refuses_a_value_says_so_in_its_own_words():
 @pytest.mark.parametrize("options, message", [
     ({"master": "euler"}, "master 'euler' is not one of ijcsa, jacobi, gauss-seidel"),
     ({"master": "iterative"}, "master 'iterative' was replaced by 'ijcsa'"),
-    ({"step": 0.0}, "step = 0.0 must be > 0 s"),
+    ({"step": 0.0}, "step = 0.0 must be a finite time > 0 s"),
     ({"step": 1e-3, "output_interval": 2.5e-3}, r"output_interval = 0.0025 s must be a whole multiple of the step"),
     ({"parameters": {"speed": 1.0}}, "CompliantSDS has no parameter 'speed'"),
 ])

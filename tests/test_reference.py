@@ -43,7 +43,7 @@ def test_defaults_are_the_fmus_defaults():
 
 @pytest.mark.parametrize("parameters, message", [
     ({"speed": 100.0}, "CompliantSDS has no parameter 'speed'"),
-    ({"I": 0}, r"I = 0 is outside the allowed range \[1, inf\)"),
+    ({"I": 0}, r"I = 0 is outside the allowed range \[1, 2147483647\]"),
     ({"zeta": -1.0}, r"zeta = -1 is outside the allowed range \[0, inf\)"),
     ({"rpm": -5.0}, r"rpm = -5 is outside the allowed range \[0, 20000\]"),
 ])

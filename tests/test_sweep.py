@@ -24,7 +24,7 @@ METRICS = ["x_top_amplitude", "delta_stack_min", "delta_stack_max", "F_bit_min",
 
 @pytest.mark.parametrize("grid, message", [
     ({"speed": [100]}, "CompliantSDS has no parameter 'speed'"),
-    ({"I": [0]}, r"I = 0 is outside the allowed range \[1, inf\)"),
+    ({"I": [0]}, r"I = 0 is outside the allowed range \[1, 2147483647\]"),
     ({"rpm": []}, r"grid\['rpm'\] = \[\] must be a non-empty list of values"),
     ({"plates": [30]}, r"load = 5292\.3 N exceeds what the stack carries before it is flat"),
 ])

@@ -2,6 +2,7 @@
 The stepping itself runs compiled (``stepper.c``); a master says which scheme and settings."""
 
 import math
+import numbers
 import time as clock
 
 import numpy as np
@@ -39,17 +40,23 @@ class Master:
 
     def __init__(self, plan, step=None, tolerance=None, extrapolation=None, output_interval=None):
         step = self.default_step if step is None else step
-        if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
-            raise ValueError(f"step = {step} must be > 0 s")
+        if not (_real(step) and step > 0):
+            raise ValueError(f"step = {step!r} must be a finite time > 0 s")
         output_interval = step if output_interval is None else output_interval
         steps_per_output = round(output_interval / step) if math.isfinite(output_interval) else 0
         if steps_per_output < 1 or abs(steps_per_output * step - output_interval) > 1e-9 * output_interval:
             raise ValueError(f"output_interval = {output_interval} s must be a whole multiple of the step, {step} s")
         if extrapolation not in (None, "hold", "derivative"):
             raise ValueError(f"extrapolation = {extrapolation!r} must be 'hold' or 'derivative'")
+        if extrapolation is not None and self.kind == "ijcsa":
+            raise ValueError(f"extrapolation = {extrapolation!r} is the explicit masters' (jacobi, gauss-seidel); "
+                             "ijcsa ramps its inputs to the values its Newton iteration solves for")
+        if tolerance is not None and self.default_tolerance is None:
+            raise ValueError(f"tolerance = {tolerance!r}: the {self.name} master has no error control; the tolerance "
+                             "is ijcsa's")
         tolerance = self.default_tolerance if tolerance is None else tolerance
-        if tolerance is not None and not (math.isfinite(tolerance) and 0 < tolerance < 1):
-            raise ValueError(f"tolerance = {tolerance} must be in (0, 1)")
+        if tolerance is not None and not (_real(tolerance) and 0 < tolerance < 1):
+            raise ValueError(f"tolerance = {tolerance!r} must be a number in (0, 1)")
         self.step, self.tolerance, self.output_interval = step, tolerance, output_interval
         self.extrapolation = extrapolation or self.extrapolation
         self.coupled = Coupled(plan)
@@ -139,6 +146,10 @@ class InterfaceJacobian(Master):
     name, kind = "ijcsa", "ijcsa"
     default_step = 1e-3
     default_tolerance = 1e-5
+
+
+def _real(value):
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
 
 
 MASTERS = {m.name: m for m in (InterfaceJacobian, Jacobi, GaussSeidel)}

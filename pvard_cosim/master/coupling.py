@@ -44,12 +44,17 @@ class Plan:
 
 
 @lru_cache(maxsize=None)
+def systems(folder=FMUS):
+    """The names of the systems built in ``folder`` (each has its coupling description there)."""
+    return tuple(sorted(p.stem for p in Path(folder).glob("*.json")))
+
+
+@lru_cache(maxsize=None)
 def description(system, folder=FMUS):
     """The coupling description of ``system`` in ``folder`` (read once per process)."""
     path = Path(folder) / f"{system}.json"
     if not path.exists():
-        known = sorted(p.stem for p in Path(folder).glob("*.json"))
-        raise ValueError(f"system {system!r} is not one of {', '.join(known)}")
+        raise ValueError(f"system {system!r} is not one of {', '.join(systems(folder))}")
     return json.loads(path.read_text())
 
 

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from ..engines import ORBITS
-from ..parameters import check
+from ..parameters import check, check_system
 from ..reference.systems import DEFAULTS, start_names
 
 ENGINES = ORBITS
@@ -31,8 +31,7 @@ class PeriodMap:
     residuals and steps: the rock's amplitude for positions, its velocity amplitude for velocities."""
 
     def __init__(self, system, parameters):
-        if system not in DEFAULTS:
-            raise ValueError(f"system {system!r} is not one of {sorted(DEFAULTS)}")
+        check_system(system)
         self.system = system
         self.parameters = check(system, {**(parameters or {}), "ramp": 0.0})
         self.names = start_names(system)

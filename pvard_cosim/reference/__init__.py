@@ -1,6 +1,8 @@
 """The independent reference: each system as Newton's equations, integrated by scipy's Radau with
 the analytic Jacobian, tight tolerances, and a restart at every kink (stack lift-off and flat)."""
 
+import numbers
+
 import numpy as np
 
 from ..interrupted import Interrupted
@@ -9,6 +11,10 @@ from .systems import DEFAULTS, make
 
 RTOL = 1e-9
 ATOL = RTOL  # times each state's nominal magnitude
+# rtol allowed: tighter than 1e-13 is below Radau's floor (scipy raises it to 100 machine
+# epsilons); looser than 1e-6 the reference is no longer ten times tighter than the
+# co-simulation's interface tolerance (1e-5) it judges.
+RTOL_RANGE = (1e-13, 1e-6)
 
 
 def solve(system, *, stop_time, parameters=None, output_interval=1e-3, rtol=RTOL, until=None, every=None):
@@ -23,6 +29,9 @@ def solve(system, *, stop_time, parameters=None, output_interval=1e-3, rtol=RTOL
     import pandas as pd  # here: every run's parameter check builds a reference model, and needs no pandas
 
     stop_time, output_interval, _ = check_run(stop_time, output_interval)
+    low, high = RTOL_RANGE
+    if isinstance(rtol, bool) or not isinstance(rtol, numbers.Real) or not low <= rtol <= high:
+        raise ValueError(f"rtol = {rtol!r} must be a number in [{low:g}, {high:g}] (the reference's relative tolerance)")
     if until is not None:
         check_time("every", every)
     model = make(system, parameters)

@@ -46,8 +46,6 @@ def parameters_of(system, parameters):
     FMUs' alone and refused here."""
     from ..parameters import check_values
 
-    if system not in DEFAULTS:
-        raise ValueError(f"system {system!r} is not one of {sorted(DEFAULTS)}")
     values = check_values(system, parameters)
     unknown = sorted(set(values) - set(DEFAULTS[system]) - set(start_names(system)))
     if unknown:

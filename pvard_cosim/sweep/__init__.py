@@ -10,6 +10,7 @@ import math
 import multiprocessing.util
 import os
 import sys
+from collections.abc import Iterable
 from pathlib import Path
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -23,11 +24,11 @@ from ..master.algorithms import DEFAULT as MASTER
 from ..master.excitation import SAMPLES, sampling_step
 from ..modes import modes, periodic_start
 from ..interrupted import Interrupted
-from ..parameters import check_points, check_time
-from ..reference.systems import DEFAULTS, make
+from ..parameters import check_grid, check_points, check_system, check_time, shown
+from ..reference.systems import DEFAULTS, make, start_names
 from .metrics import CYCLES_SETTLED, METRICS, persistence, settled_time, steady_state
 from .duty import disc_duty
-from .store import FLAGS, Store, key
+from .store import FLAGS, Store, key, made_by
 
 ENGINES = SWEEP
 STARTS = ("periodic", "rest")  # on the linearised periodic response, or at static equilibrium
@@ -44,21 +45,11 @@ CORE_SECONDS = {"cosimulation": 0.11, "fmu": 0.092, "reference": 3.9}
 def points_of(system, grid, base=None):
     """The full factorial of ``grid`` over ``base`` and the defaults; refused before any work when
     a name is unknown or a value invalid (:func:`pvard_cosim.parameters.check_points`)."""
-    if system not in DEFAULTS:
-        raise ValueError(f"system {system!r} is not one of {sorted(DEFAULTS)}")
-    if not isinstance(grid, dict) or not grid:
-        raise ValueError(f"grid = {grid!r} must be a non-empty table of parameter -> list of values")
+    check_system(system)
+    lists = check_grid(grid, MAX_POINTS)
     if base is not None and not isinstance(base, dict):
-        raise ValueError(f"base = {base!r} must be a table of parameter -> value")
-    names = list(grid)
-    for name, values in grid.items():
-        if isinstance(values, (str, bytes, dict)) or not hasattr(values, "__iter__") or len(list(values)) == 0:
-            raise ValueError(f"grid[{name!r}] = {values!r} must be a non-empty list of values")
-    count = math.prod(len(list(grid[n])) for n in names)
-    if count > MAX_POINTS:
-        raise ValueError(f"the grid has {count:.3g} points; at most {MAX_POINTS:.0e}: split the sweep")
-    points = [dict(base or {}, **dict(zip(names, combination)))
-              for combination in itertools.product(*(list(grid[n]) for n in names))]
+        raise ValueError(f"base = {shown(base)} must be a table of parameter -> value")
+    points = [dict(base or {}, **dict(zip(lists, combination))) for combination in itertools.product(*lists.values())]
     return check_points(system, points)
 
 
@@ -201,9 +192,23 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
         raise ValueError(f"start = {start!r} is not one of {', '.join(STARTS)}")
     if step is not None:
         check_time("step", step)
+    if not isinstance(points, Iterable) or isinstance(points, (str, bytes, dict)):
+        raise ValueError(f"points = {shown(points)} must be a list of points (parameter -> value)")
+    points = list(itertools.islice(points, MAX_POINTS + 1))  # a generator is listed once, and no further
     if len(points) > MAX_POINTS:
-        raise ValueError(f"{len(points):.3g} points; at most {MAX_POINTS:.0e}: split the sweep")
+        raise ValueError(f"more than {MAX_POINTS:.0e} points: split the sweep")
     points = check_points(system, points)  # refused before any work
+    own = set(DEFAULTS[system]) | set(start_names(system))
+    foreign = sorted({n for p in points for n in p} - own)
+    if foreign:  # else every point would fail in its first call of modes or periodic_start
+        raise ValueError(f"{', '.join(foreign)}: a sweep starts each point from the linearised reference model "
+                         f"(its natural frequencies, its periodic response), which models {system}'s top-level "
+                         f"parameters ({', '.join(DEFAULTS[system])}) and start state only; a component's parameter "
+                         "is set in cosimulate")
+    starts = sorted({n for p in points for n in p} & set(start_names(system)))
+    if starts and start == "periodic":
+        raise ValueError(f"{', '.join(starts)}: the periodic start sets each point's start state; to start from "
+                         "the given one, sweep with start='rest'")
     if replace:
         from ..master.coupling import plan
         from ..master.replace import replaced
@@ -213,7 +218,10 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
                              "bistable=False (the bistable judgement follows the system FMU's orbits, not yours)")
         replaced(plan(system), replace)  # what the replacement lacks, refused before any point runs
     names = sorted({n for p in points for n in p})
-    results = Store(store) if store else None  # and writable, before the first point
+    if scheduler not in (None, "local"):
+        connect(scheduler).close()  # the address answers, before anything is made
+    # writable, and not another sweep's, before the first point
+    results = Store(store, made_by(system, engine, master, step, start, replace)) if store else None
     done = results.done() if results else set()
     todo = [p for p in points if key(p) not in done]
     if progress and len(todo) >= LARGE:
@@ -358,7 +366,40 @@ class Workers:
         if self.scheduler == "local":
             self.cluster = LocalCluster(n_workers=os.cpu_count(), threads_per_worker=1, processes=True,
                                         silence_logs=logging.ERROR)
-        self.client = Client(self.cluster if self.cluster else self.scheduler)
+            self.client = Client(self.cluster)
+        else:
+            self.client = connect(self.scheduler)
+
+
+CONNECT_TIMEOUT = 5.0  # s: a scheduler that has not answered by then is not one
+
+
+def connect(address):
+    """A Dask Client of the scheduler at ``address``, or, within CONNECT_TIMEOUT, a ValueError
+    naming it: a refused port, and a listener that is no Dask scheduler (one that never answers
+    the handshake, one whose reply Dask reads as a frame of exabytes), alike."""
+    import threading
+
+    from dask.distributed import Client
+
+    if not isinstance(address, str) or "://" not in address:
+        raise ValueError(f"--scheduler {shown(address)}: a Dask scheduler's address is tcp://HOST:PORT (or 'local')")
+    outcome = {}
+
+    def attempt():  # in a thread: the handshake with a listener that never answers does not time out
+        try:
+            outcome["client"] = Client(address, timeout=0.8 * CONNECT_TIMEOUT)  # its own retries end first
+        except BaseException as error:  # MemoryError included: a reply that was no Dask frame
+            outcome["error"] = error
+
+    thread = threading.Thread(target=attempt, daemon=True, name=f"connect {address}")
+    thread.start()
+    thread.join(CONNECT_TIMEOUT)
+    if "client" in outcome:
+        return outcome["client"]
+    error = outcome.get("error")
+    why = "no answer" if error is None else f"{type(error).__name__}: {str(error)[:120]}"
+    raise ValueError(f"--scheduler {address}: no Dask scheduler answered there within {CONNECT_TIMEOUT:g} s ({why})")
 
 
 def _completed(pending, local):

@@ -101,6 +101,8 @@ def judge(system, table, names=None, scheduler=None, store=None, progress=False)
 
     if names is None:
         names = [c for c in table.columns if c in DEFAULTS[system]]
+    if "rpm" not in table:  # a grid that does not sweep the speed runs at the default one
+        table = table.assign(rpm=float(DEFAULTS[system]["rpm"]))
     settings = settings_of(table, names)
     curves = Curves(store)
     calls, single = [], {}

@@ -33,10 +33,23 @@ def key(point):
     return json.dumps({k: float(v) for k, v in sorted(point.items())}, sort_keys=True)
 
 
-class Store:
-    """Opened (and checked writable) before the first point runs."""
+# What a stored number may be: finite, or NaN where it was not computed (a failed row, the rigid
+# system's stack); infinite only for a fatigue life (a stress range below the endurance limit);
+# never negative for an amplitude, a stroke, a residual, a time or a count; and known in every
+# row marked converged (a settled run has its amplitude, its bit forces and when it settled).
+MAY_BE_INFINITE = ("cycles_to_failure", "hours_to_failure")
+NOT_NEGATIVE = ("x_top_amplitude", "stroke_used", "energy_error", "settled_time", "stress_range", "simulated_time",
+                "macro_steps", "fmu_steps") + MAY_BE_INFINITE
+KNOWN_WHEN_CONVERGED = ("x_top_amplitude", "F_bit_min", "F_bit_mean", "F_bit_max", "settled_time")
 
-    def __init__(self, path):
+
+class Store:
+    """Opened (and checked writable) before the first point runs. ``made_by``: what computes
+    its rows (system, engine, master, step, start, versions: :func:`made_by`), recorded beside
+    it (``<store>.made_by.json``) when it is new; a store another sweep made is refused, naming
+    what differs, so that its rows never pass for this sweep's."""
+
+    def __init__(self, path, made_by=None):
         self.path = Path(path)
         self.parquet = self.path.suffix == ".parquet"
         if not self.parquet and self.path.suffix != ".csv":
@@ -53,6 +66,24 @@ class Store:
                     pass
         except OSError as error:
             raise ValueError(f"store = {path} is not writable: {error.strerror or error}") from None
+        if made_by is not None:
+            self._check_maker(made_by)
+
+    def _check_maker(self, made_by):
+        record = self.path.with_name(self.path.name + ".made_by.json")
+        rows = any(self.path.glob("*.parquet")) if self.parquet else self.path.stat().st_size > 0
+        if record.exists():
+            stored = json.loads(record.read_text())
+        elif rows:
+            raise ValueError(f"store {self.path} does not say what made its rows (an earlier version wrote it): "
+                             "use another store for this sweep")
+        else:
+            record.write_text(json.dumps(made_by, indent=1, sort_keys=True) + "\n")
+            return
+        differ = list(_differences(stored, made_by))
+        if differ:
+            raise ValueError(f"store {self.path} holds another sweep's rows ({'; '.join(differ)}): "
+                             "use another store for this sweep")
 
     def load(self):
         """The stored rows that hold up; the others are removed from the store, with a warning."""
@@ -143,11 +174,13 @@ class Store:
                           stacklevel=3)
         if not kept:
             return pd.DataFrame()
-        return _typed(pd.read_csv(io.StringIO(self.path.read_text())))
+        return _unique(_typed(pd.read_csv(io.StringIO(self.path.read_text()))), self.path)
 
     def _load_parquet(self):
         frames, dropped = [], []
         for part in sorted(self.path.glob("*.parquet")):
+            if not part.is_file():  # not a part we wrote (a folder of the user's): left alone
+                continue
             try:
                 frame = pd.read_parquet(part)
                 problem = _header_problem(list(frame.columns)) or (
@@ -162,7 +195,7 @@ class Store:
         if dropped:
             warnings.warn(f"store {self.path}: {len(dropped)} part(s) dropped and recomputed ({'; '.join(dropped)})",
                           stacklevel=3)
-        return _typed(pd.concat(frames, ignore_index=True)) if frames else pd.DataFrame()
+        return _unique(_typed(pd.concat(frames, ignore_index=True)), self.path) if frames else pd.DataFrame()
 
 
 def _header_problem(header):
@@ -183,12 +216,45 @@ def _row_problem(row):
         if stored is None or not math.isclose(stored, value, rel_tol=1e-12, abs_tol=0.0):
             return f"{name} = {row.get(name)!r} does not match its point_key"
     for name in NUMBERS:
-        if _number(row[name]) is None:
+        value = _number(row[name])
+        if value is None:
             return f"{name} = {row[name]!r} is not a number"
+        if math.isinf(value) and name not in MAY_BE_INFINITE:
+            return f"{name} = {row[name]!r} is not finite"
+        if value < 0 and name in NOT_NEGATIVE:
+            return f"{name} = {row[name]!r} is negative"
     for name in FLAGS:
         if str(row[name]) not in ("True", "False", "true", "false", "1", "0", "1.0", "0.0"):
             return f"{name} = {row[name]!r} is not a flag"
+    if str(row["converged"]).lower() in ("true", "1", "1.0"):
+        unknown = [name for name in KNOWN_WHEN_CONVERGED if math.isnan(_number(row[name]))]
+        if unknown:
+            return f"marked converged without {', '.join(unknown)}"
     return None
+
+
+def _differences(stored, now):
+    """What differs between two records of :func:`made_by`, in words, the system first."""
+    order = ["system", "engine", "master", "step", "start", "replace", "package", "fmus"]
+    for name in order + sorted((set(stored) | set(now)) - set(order)):
+        there, here = stored.get(name), now.get(name)
+        if there == here:
+            continue
+        if name == "fmus" and set(there or {}) == set(here or {}):
+            yield f"rebuilt since: {', '.join(sorted(k for k in here if there[k] != here[k]))}"
+        elif name == "fmus":
+            yield f"FMUs {', '.join(sorted(there or {})) or 'none'} there, {', '.join(sorted(here or {})) or 'none'} here"
+        else:
+            yield f"{name} = {there!r} there, {here!r} here"
+
+
+def _unique(table, path):
+    """One row per point: a point stored twice (two sweeps appending at once) counts once, the later row."""
+    repeated = table["point_key"].duplicated(keep="last")
+    if repeated.any():
+        warnings.warn(f"store {path}: {int(repeated.sum())} point(s) stored more than once; the last row of each is kept",
+                      stacklevel=4)
+    return table[~repeated].reset_index(drop=True)
 
 
 def _number(value):
@@ -207,3 +273,25 @@ def _typed(table):
     for name in FLAGS:
         table[name] = table[name].astype(str).str.lower().isin(("true", "1", "1.0"))
     return table
+
+
+def made_by(system, engine, master, step, start, replace=None):
+    """What computes a sweep's rows, as its store records it: the system, the engine and (for
+    the co-simulation) the master and any replacement FMU (by content), the step, the start, and the
+    versions of this package and of the FMUs that run (their GUIDs: a rebuilt model has a new one)."""
+    from .. import __version__
+    from ..master.algorithms import master_class
+    from ..master.coupling import FMUS, description, model_description
+
+    step = float(step or master_class(master).default_step)  # as simulate_point takes it
+
+    fmus = {}
+    if engine != "reference":
+        names = [f"{system}.fmu"] if engine == "fmu" else sorted(set(description(system)["components"].values()))
+        fmus = {name: model_description(FMUS / name).guid for name in names}
+    replaced = {}
+    for child, spec in sorted((replace or {}).items()):
+        path, names = (spec, None) if isinstance(spec, (str, os.PathLike)) else spec
+        replaced[child] = {"fmu": hashlib.sha1(Path(path).read_bytes()).hexdigest()[:16], "names": names}
+    return {"system": system, "engine": engine, "master": master if engine == "cosimulation" else None,
+            "step": step, "start": start, "replace": replaced or None, "package": __version__, "fmus": fmus}

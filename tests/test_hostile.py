@@ -24,6 +24,8 @@ from pvard_cosim.cli import main
 from pvard_cosim.master import cosimulate, export_ssp, simulate_system_fmu
 from pvard_cosim.orbits import period_map
 from pvard_cosim.parameters import check
+from pvard_cosim.physics import spring
+from pvard_cosim.physics.fatigue import preload_ok
 
 # --- extreme physics: the default path gives the right answer or refuses -----------------
 
@@ -382,3 +384,26 @@ def test_an_address_where_no_dask_scheduler_answers_is_refused_within_seconds(tm
 def test_a_scheduler_address_that_is_no_address_is_named():
     with pytest.raises(ValueError, match=r"--scheduler '127.0.0.1': a Dask scheduler's address is tcp://HOST:PORT"):
         sweep.run("RigidSDS", GRID, scheduler="127.0.0.1", progress=False)
+
+
+# --- the physics API at its edges ------------------------------------------------------------
+
+DISC = spring("9712K86")
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: DISC.load(3 * DISC.free_height), r"deflection = 0.00365\d* m is beyond flat \(h = 0.00121\d* m\)"),
+    (lambda: DISC.load(math.nan), r"deflection = nan must be a finite number"),
+    (lambda: DISC.stiffness(math.nan), r"deflection = nan must be a finite number"),
+    (lambda: DISC.load(np.array([0.0, 2 * DISC.free_height])), r"is beyond flat"),
+    (lambda: preload_ok(DISC, math.nan), r"static_deflection = nan must be a deflection in \[0, 0.00121\d*\] m"),
+    (lambda: preload_ok(DISC, -1.0), r"static_deflection = -1.0 must be a deflection"),
+], ids=["3 h0", "load nan", "stiffness nan", "array beyond flat", "preload nan", "preload negative"])
+def test_a_disc_is_asked_only_where_its_law_holds(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()
+
+
+def test_a_disc_up_to_flat_is_eq_i_and_unpressed_carries_nothing():
+    assert DISC.load(DISC.free_height) == pytest.approx(DISC.flat_load, rel=1e-12)
+    assert DISC.load(-1e-4) == 0.0

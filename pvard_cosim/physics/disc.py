@@ -3,6 +3,8 @@
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .backend import NUMPY
 from .checks import check_positive, check_range
 
@@ -103,11 +105,25 @@ class DiscSpring:
         return next(name for threshold, name in SPRING_CLASSES if ratio >= threshold)
 
     def load(self, deflection):
-        """Load [N] at ``deflection`` [m], 0 <= deflection <= h (eq. i, numpy arrays welcome)."""
+        """Load [N] at ``deflection`` [m] (numpy arrays welcome): eq. i up to flat (h), 0 where
+        the disc is not pressed (deflection < 0). Beyond flat the disc bears solid on its seat
+        and eq. i, extrapolated, would invent a load: refused, as is a deflection that is not finite."""
+        deflection = self.on_stroke(deflection)
         return almen_laszlo(NUMPY.where(deflection < 0, 0.0, deflection), self)
 
     def stiffness(self, deflection):
-        return almen_laszlo_slope(deflection, self)
+        """d(load)/d(deflection) [N/m] of eq. i, up to flat."""
+        return almen_laszlo_slope(self.on_stroke(deflection), self)
+
+    def on_stroke(self, deflection):
+        """``deflection`` if it is finite and not beyond flat (round-off aside), or ValueError."""
+        values = np.asarray(deflection, dtype=float)
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"deflection = {deflection!r} must be a finite number [m]")
+        if np.any(values > self.free_height * (1 + 1e-9)):
+            raise ValueError(f"deflection = {np.max(values):g} m is beyond flat (h = {self.free_height:g} m): "
+                             "eq. i holds up to flat, where the disc bears solid")
+        return deflection
 
     def stresses(self, deflection):
         """``{"OM", "I", "II", "III", "IV"}``: the standard stresses [Pa] at ``deflection`` [m],

@@ -30,6 +30,7 @@ stress of presetting); ``PRELOAD_SHARE`` is the lower end.
 """
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -108,4 +109,8 @@ def fatigue_life(disc, low, high):
 
 def preload_ok(disc, static_deflection):
     """Whether the static compression of one disc is the standard's minimum preload for dynamic duty."""
+    if isinstance(static_deflection, bool) or not isinstance(static_deflection, numbers.Real) \
+            or not 0 <= static_deflection <= disc.free_height * (1 + 1e-9):
+        raise ValueError(f"static_deflection = {static_deflection!r} must be a deflection in [0, {disc.free_height:g}] m "
+                         "(from unloaded to flat)")
     return bool(static_deflection >= PRELOAD_SHARE * disc.free_height)

@@ -4,7 +4,10 @@ flattening the stack, lifting it off, losing bit contact, over-stroking the tool
 disc, ranked by the p-VARD index.
 
 **The p-VARD index** of an operating point is the dynamic downhole weight on bit over the static
-one: (F_bit_max - F_bit_min) / 2 / WOB, dimensionless. The study's references tie the p-VARD's
+one: (F_bit_max - F_bit_min) / 2 / F_bit_mean, dimensionless. The static downhole WOB is the bit's mean
+force over the periodic orbit: the mean acceleration of every body is zero there, so it is the
+weight of everything above the bit (the top weight, and the tool's lower body and the bit, about
+100 N more than the top weight alone that an earlier release divided by). The study's references tie the p-VARD's
 benefit to it: Molgaard et al. (2019) "reported an increase in Dynamic Downhole WOB when using a
 p-VARD tool", with a higher rate of penetration (study, chapter 2 and 4.1); it is what the tool is
 for, it is measured downhole in the lab, and it does not reward a top-mass swing that never
@@ -50,7 +53,6 @@ import pandas as pd
 from . import sweep
 from .modes import modes
 from .parameters import check_grid, check_points, check_speed_range, check_value, check_values, shown
-from .physics import weight_on_bit
 from .orbits import frequency_response
 from .orbits.response import stable_amplitudes
 from .reference.systems import DEFAULTS
@@ -187,7 +189,7 @@ def _friction(mu):
     return mu_e, mu_s
 
 
-DEFINITION = ("p-VARD index = dynamic downhole WOB / static WOB = (F_bit_max - F_bit_min) / 2 / WOB; "
+DEFINITION = ("p-VARD index = dynamic downhole WOB / static WOB = (F_bit_max - F_bit_min) / 2 / F_bit_mean; "
               "0 where the stack goes flat, lifts off, the bit loses contact, the stroke exceeds the travel "
               "or the fatigue life is below the hours required")
 
@@ -359,7 +361,7 @@ def index_of(system, rows, hours):
     """``rows`` (a sweep table) with the p-VARD index, the constraint flags and their margins
     (positive: met, as a share of what bounds them)."""
     rows = rows.copy()
-    wob = rows["wob"].astype(float) if system == "CompliantLDS" else rows["plates"].map(weight_on_bit)
+    wob = rows["F_bit_mean"]  # the static downhole WOB: the weight of everything above the bit
     names = [n for n in DEFAULTS[system] if n in rows]
     flat_at = pd.Series([sweep.strokes_of(system, {n: r[n] for n in names})[0] for _, r in rows.iterrows()],
                         index=rows.index)

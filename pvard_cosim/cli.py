@@ -441,7 +441,7 @@ def cmd_advise(args):
           f"amplitude +-{args.amplitude_tolerance:.0%}; friction mu_e = {args.mu[0]:g}, mu_s = {args.mu[1]:g})")
     print(DEFINITION)
     best = table.drop_duplicates(names).head(args.top).copy()
-    best["life"] = [f">= {h:.4g} h (long life)" if long else f"{h:.4g} h" for h, long in
+    best["life"] = ["long life (fatigue resistant)" if long else f"{h:.4g} h" for h, long in
                     zip(best["hours_to_failure"], best["long_life"].astype(bool))]
     columns = names + ["rpm", "index", "worst_index", "worst_margin", "life", "worst_case"]
     print(best[columns].to_string(index=False, float_format=lambda v: f"{v:.4g}", max_colwidth=90))

@@ -44,8 +44,7 @@ def test_pruned_settings_resonate_far_from_the_target_and_run_ones_near_it(advic
 
 
 def test_the_index_is_the_dynamic_over_the_static_weight_on_bit_or_zero_where_a_constraint_fails(advice):
-    wob = advice["plates"].map(weight_on_bit)
-    dynamic = (advice["F_bit_max"] - advice["F_bit_min"]) / 2 / wob
+    dynamic = (advice["F_bit_max"] - advice["F_bit_min"]) / 2 / advice["F_bit_mean"]
     failed = advice[list(CONSTRAINTS)].any(axis=1) | ~advice["converged"].astype(bool)
     np.testing.assert_allclose(advice.loc[~failed, "index"], dynamic[~failed], rtol=1e-12)
     assert (advice.loc[failed, "index"] == 0).all()
@@ -56,6 +55,14 @@ def test_the_index_is_the_dynamic_over_the_static_weight_on_bit_or_zero_where_a_
     judged = advice["worst_index"].notna()
     assert advice.loc[judged, "worst_index"].is_monotonic_decreasing and judged.iloc[0]
     assert (advice.loc[judged, "worst_index"] <= advice.loc[judged, "index"] + 1e-12).all()  # never above nominal
+
+
+def test_the_static_wob_is_the_weight_of_everything_above_the_bit(advice):
+    # over a periodic orbit every body's mean acceleration is zero: the bit's mean force is the
+    # top weight plus the weight below the stack (lower body and bit), the same for every setting
+    ran = advice[advice["converged"].astype(bool) & (advice["error"].fillna("") == "")]
+    below = ran["F_bit_mean"] - ran["plates"].map(weight_on_bit)
+    assert below.min() > 0 and np.ptp(below) < 1e-3 * ran["F_bit_mean"].min()
 
 
 def test_the_nominally_best_setting_resonates_inside_the_target_range(advice):
@@ -69,13 +76,14 @@ def test_the_nominally_best_setting_resonates_inside_the_target_range(advice):
 
 def test_a_fatigue_life_below_the_hours_required_zeroes_the_index():
     row = pd.DataFrame([{"plates": 0, "I": 20, "J": 1, "zeta": 0.15, "amplitude": 5e-4, "rpm": 300.0,
-                         "F_bit_max": 1500.0, "F_bit_min": 300.0, "delta_stack_max": 0.01, "delta_stack_min": 0.005,
+                         "F_bit_max": 1500.0, "F_bit_min": 300.0, "F_bit_mean": 900.0, "delta_stack_max": 0.01,
+                         "delta_stack_min": 0.005,
                          "stroke_used": 0.4, "flat": False, "lift_off": False, "long_life": False,
                          "hours_to_failure": 50.0, "converged": True, "error": ""}])
     short, enough = index_of("CompliantSDS", row, hours=100.0), index_of("CompliantSDS", row, hours=40.0)
     assert short["fatigue_limited"].iloc[0] and short["index"].iloc[0] == 0
     assert short["fatigue_margin"].iloc[0] == pytest.approx(-0.5)
-    assert enough["index"].iloc[0] == pytest.approx(600.0 / weight_on_bit(0))
+    assert enough["index"].iloc[0] == pytest.approx(600.0 / 900.0)
 
 
 def test_bad_requests_are_refused():
@@ -113,7 +121,7 @@ def test_the_recommended_setting_re_simulated_has_the_reported_index_and_margins
     run = cosimulate("CompliantSDS", step=sampling_step(period, 1e-3), stop_time=40 * period,
                      parameters={**point, "ramp": 0.0, **periodic_start("CompliantSDS", point)})
     last = run[run["time"] >= run["time"].iloc[-1] - period * (1 + 1e-9)]
-    wob = weight_on_bit(point["plates"])
+    wob = last["F_bit"].iloc[:-1].mean()  # one revolution's samples, its end (the next one's start) aside
     index = (last["F_bit"].max() - last["F_bit"].min()) / 2 / wob
     assert index == pytest.approx(best["index"], rel=5e-3)
     assert last["F_bit"].min() / wob == pytest.approx(best["bit_contact_margin"], rel=5e-3)
@@ -163,12 +171,13 @@ def test_the_recommendation_keeps_its_index_and_no_flag_at_every_corner_of_its_t
 
 
 def test_the_old_knife_edge_pick_fails_at_the_rigs_tolerances():
-    # nominally the best of the frictionless search (index 0.84 at 350 rpm); 3 % slower, or with a
-    # little more rock or a little less damping, its stack lifts off
+    # nominally the best of the frictionless search (index 0.84 at 350 rpm over the top weight, as
+    # an earlier release divided; 0.80 over the static downhole WOB, 100 N more); 3 % slower, or
+    # with a little more rock or a little less damping, its stack lifts off
     table = advise("CompliantSDS", rpm=(250, 350), hours=100, settings={"I": [27], "J": [3], "plates": [6], "zeta": [0.05]},
                    mu=(0.0, 0.0))
     at_350 = table[table["rpm"] == 350.0].iloc[0]
-    assert at_350["index"] > 0.8
+    assert at_350["index"] > 0.75
     assert at_350["worst_index"] == 0 and "zeta -20%, amplitude +20%" in at_350["worst_case"]
 
 

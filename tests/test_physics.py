@@ -125,22 +125,22 @@ def test_the_studys_friction_law_follows_eq_xxiii_to_xxv_as_written():
 def test_the_friction_loop_encloses_the_energy_the_sliding_contacts_dissipate():
     # a quasi-static cycle to flat and back: the loop's area must equal what the contacts
     # dissipate, counted on their own from the slips (docs/friction.md): I (J - 1) nested
-    # interfaces each pressed by P_m cos(phi') over du_s, and the two end edges pressed by J P_m
-    # over du_e. The study's eq. xxv counts the surface term I times.
+    # interfaces each pressed by the group's load J P_m cos(phi') over du_s (every cut through a
+    # group carries its load), and the two end edges pressed by J P_m over du_e. The study's
+    # eq. xxv counts one disc's load at an interface, and the surface term I times.
     disc, (I, J, mu_e, mu_s) = study_disc(0.5), (4, 3, 0.2, 0.3)
     g = FrictionGeometry.of(disc)
     d = np.linspace(0.0, disc.free_height, 4001)
     p_m = disc.load(d)
-    surface = I * (J - 1) * mu_s * np.trapezoid(p_m * np.cos(g.phi * (1 - d / g.travel)), d) * g.surface_slip / g.travel
+    surface = I * (J - 1) * mu_s * np.trapezoid(J * p_m * np.cos(g.phi * (1 - d / g.travel)), d) * g.surface_slip / g.travel
     edges = 2 * mu_e * J * np.trapezoid(p_m, d) * g.edge_slip / g.travel
     dissipated = 2 * (surface + edges)  # compressing and relaxing
-    for law, expected in ((ENERGY, dissipated), (STUDY_LAW, None)):
+    # the study's law puts one disc's load P_m (not J P_m) at every contact and the whole stack's
+    # energy over one disc's deflection (I times): I / J of what its contacts dissipate
+    for law, expected in ((ENERGY, dissipated), (STUDY_LAW, dissipated * I / J)):
         stack = SpringStack(disc, I, J, mu_e, mu_s, friction_law=law)
         area = np.trapezoid(stack.load(I * d, 1) - stack.load(I * d, -1), I * d)
-        if expected is None:
-            assert area > 1.5 * dissipated  # the study's law dissipates more than its contacts can
-        else:
-            assert area == pytest.approx(expected, rel=1e-9)
+        assert area == pytest.approx(expected, rel=1e-9)
 
 
 @pytest.mark.parametrize("parallel", [1, 2, 3])
@@ -167,15 +167,15 @@ DIN_A40 = dict(outer_diameter=40 * MM, inner_diameter=20.4 * MM, thickness=2.25 
 
 @pytest.mark.parametrize("mu", [0.1, 0.15])
 def test_the_friction_per_nested_interface_is_in_the_handbooks_band(mu):
-    # Disc-spring practice: roughly 2-5 % more force per parallel interface, about 3 % for
-    # lubricated steel (Springmasters, "Stacking disc springs in parallel":
-    # springmasters.com/disc-springs/stacking-in-parallel.html). Per interface, the
-    # energy-consistent law adds mu cos(phi') u_s / travel of the load of the disc that slides
-    # on it (docs/friction.md); a set of two discs has one interface.
+    # Disc-spring practice: roughly 2-5 % more force per parallel interface, of the set's load,
+    # about 3 % for lubricated steel (Springmasters, "Stacking disc springs in parallel":
+    # springmasters.com/disc-springs/stacking-in-parallel.html; DIN EN 16984's parallel set,
+    # F n / (1 - w_M (n - 1) - w_R)). Per interface, the energy-consistent law adds
+    # mu cos(phi') u_s / travel of the set's load (docs/friction.md); a set of two has one.
     disc = DiscSpring(**DIN_A40)
-    single, pair = SpringStack(disc, 1, 1, mu_surface=mu), SpringStack(disc, 1, 2, mu_surface=mu)
+    pair = SpringStack(disc, 1, 2, mu_surface=mu)
     d = 0.5 * pair.stroke
-    per_interface = (pair.load(d, 1) - pair.load(d, 0)) / single.load(d, 0)
+    per_interface = (pair.load(d, 1) - pair.load(d, 0)) / pair.load(d, 0)
     assert 0.02 <= per_interface <= 0.05
 
 

@@ -8,10 +8,13 @@ u_s over each other (eq. xx); in between both grow linearly with the deflection,
 Two friction laws (``friction_law``; derivation in docs/friction.md):
 
 - ``ENERGY`` (0, the default): an energy balance over a compression d(delta) = I d(delta_bar)
-  of the whole stack. The J - 1 nested interfaces of each of the I groups dissipate
-  (J - 1) P_m cos(phi') mu_s du_s each group; the edges slide only at the stack's two ends
-  (in series, mirrored edges meet edge to edge and move together), carrying the J P_m of a
-  group. Per series disc: Delta P = P_m [2 mu_e u_e J / I + (J - 1) cos(phi') mu_s u_s] / travel.
+  of the whole stack. Every cut through a group of J nested discs carries the group's whole
+  load J P_m (the discs above it are in equilibrium under that load), so each of its J - 1
+  nested interfaces is pressed by J P_m cos(phi') and dissipates J P_m cos(phi') mu_s du_s, as
+  DIN EN 16984 and the makers' handbooks count it (the force of a parallel set grows by mu_M
+  per interface of the set's load); the edges slide only at the stack's two ends (in series,
+  mirrored edges meet edge to edge and move together), carrying the J P_m of a group. Per
+  series disc: Delta P = J P_m [2 mu_e u_e / I + (J - 1) cos(phi') mu_s u_s] / travel.
 - ``STUDY`` (1): eq. xxi-xxv as written, Delta P = P_m [2 mu_e u_e + I (J - 1) cos(phi') mu_s u_s]
   / travel: the whole stack's surface energy over one disc's deflection, so it grows with I
   without bound (at I = 20, J = 2, mu_s = 0.3 a third of the load).
@@ -70,7 +73,7 @@ FRICTION_LAWS = {ENERGY: "energy-consistent", STUDY: "the study's eq. xxv as wri
 def _counts(series, parallel, law, xp):
     """How the edge and the surface terms scale with the stacking, by law (see the module)."""
     study = xp.equal(law, STUDY)
-    return xp.where(study, 1.0, parallel / series), xp.where(study, series, 1.0)
+    return xp.where(study, 1.0, parallel / series), xp.where(study, series, parallel)
 
 
 def friction_factor(deflection, series, parallel, mu_edge, mu_surface, geometry, law=ENERGY, xp=NUMPY):

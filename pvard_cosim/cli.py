@@ -3,6 +3,7 @@
 import argparse
 import csv
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -633,14 +634,23 @@ def _unmake():
     MADE.clear()
 
 
+def _terminated(number, frame):
+    """SIGTERM (a scheduler's or a user's kill) ends a verb as Ctrl-C does: rows kept, folders removed."""
+    raise KeyboardInterrupt("terminated")
+
+
 def main(argv=None):
     """Run one verb: 0 on success; a user error (bad value, file, configuration) or a run that
     failed is one line on stderr and exit code 2; Ctrl-C keeps what was done, says where, 130."""
     MADE.clear()
+    signal.signal(signal.SIGTERM, _terminated)
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as parsed:  # --help, or a bad argument (one line already printed)
         return parsed.code
+    except KeyboardInterrupt:  # while the verbs' modules load
+        print("pvard-cosim: interrupted while starting; nothing was run", file=sys.stderr)
+        return 130
     try:
         args.run(args)
     except (ValueError, RuntimeError, OSError) as error:

@@ -8,8 +8,11 @@ import http.server
 import math
 import os
 import re
+import signal
 import socket
 import socketserver
+import subprocess
+import sys
 import threading
 import time
 import warnings
@@ -407,3 +410,69 @@ def test_a_disc_is_asked_only_where_its_law_holds(call, message):
 def test_a_disc_up_to_flat_is_eq_i_and_unpressed_carries_nothing():
     assert DISC.load(DISC.free_height) == pytest.approx(DISC.flat_load, rel=1e-12)
     assert DISC.load(-1e-4) == 0.0
+
+
+# --- signals: every verb stops at once with exit 130, keeps what it computed, leaves nothing -----
+
+def started(tmp, *argv):
+    """The installed command in its own session (a signal to its group reaches its workers, as
+    Ctrl-C's does), with its own temporary folder (what it unpacks, and what it leaves, is seen)."""
+    return subprocess.Popen([sys.executable, "-m", "pvard_cosim", *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, cwd=tmp, env={**os.environ, "TMPDIR": str(tmp)}, start_new_session=True)
+
+
+def long_sweep(tmp_path):
+    config = tmp_path / "long.toml"
+    speeds = ", ".join(f"{150.0 + 2 * k:g}" for k in range(150))
+    config.write_text(f'system = "CompliantSDS"\n[grid]\nrpm = [{speeds}]\nzeta = [0.1, 0.2]\n')
+    return str(config)
+
+
+def unpacked(tmp):
+    return [p for p in tmp.iterdir() if p.name.startswith("pvard-")]
+
+
+@pytest.mark.parametrize("how", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "Ctrl-C"])
+def test_a_signalled_pool_sweep_stops_at_once_keeps_its_rows_and_leaves_no_folders(tmp_path, how):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    sweep_run = started(tmp, "sweep", long_sweep(tmp_path), "--out", str(tmp_path / "out"))
+    time.sleep(6)  # start-up, then points on both workers
+    signalled = time.perf_counter()
+    os.killpg(sweep_run.pid, how)
+    _, err = sweep_run.communicate(timeout=60)
+    assert sweep_run.returncode == 130 and time.perf_counter() - signalled < 3, err
+    assert err.strip().splitlines()[-1].startswith("pvard-cosim sweep: interrupted after")
+    assert len(pd.read_csv(tmp_path / "out" / "long.csv")) > 0 and unpacked(tmp) == []
+
+
+def test_what_a_killed_sweep_left_is_removed_by_the_next_run(tmp_path):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    sweep_run = started(tmp, "sweep", long_sweep(tmp_path), "--out", str(tmp_path / "out"))
+    time.sleep(6)
+    os.killpg(sweep_run.pid, signal.SIGKILL)  # no handler runs: the folders stay behind
+    sweep_run.communicate(timeout=60)
+    time.sleep(1)
+    assert unpacked(tmp)
+    after = started(tmp, "simulate", "RigidSDS", "--stop-time", "0.1", "--out", str(tmp_path / "r.csv"))
+    after.communicate(timeout=60)
+    assert after.returncode == 0 and unpacked(tmp) == []  # named by their dead owner's pid
+
+
+def test_ctrl_c_while_the_command_starts_is_one_line_and_exit_130(tmp_path):
+    run = started(tmp_path, "simulate", "CompliantSDS", "--stop-time", "30", "--out", str(tmp_path / "r.csv"))
+    time.sleep(0.3)  # the verbs' modules load
+    os.killpg(run.pid, signal.SIGINT)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 130 and "Traceback" not in err and err.count("\n") == 1, err
+
+
+def test_ctrl_c_during_the_reference_keeps_the_rows_it_computed(tmp_path):
+    out = tmp_path / "ref.csv"
+    run = started(tmp_path, "simulate", "CompliantSDS", "--reference", "--stop-time", "60", "--out", str(out))
+    time.sleep(6)
+    os.killpg(run.pid, signal.SIGINT)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 130, err
+    assert len(pd.read_csv(out)) > 100  # the slices integrated before the signal

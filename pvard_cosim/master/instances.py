@@ -4,9 +4,11 @@ instance's :class:`~pvard_cosim.master.stepper.Log`)."""
 
 import atexit
 import ctypes
+import os
 import shutil
 import tempfile
 from functools import lru_cache
+from pathlib import Path
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions
@@ -16,6 +18,17 @@ from . import stepper
 
 FMI2_WARNING = 1
 UNPACKED = []  # the folders this process extracted FMUs into
+# Every folder a process unpacks into is named by it, pvard-<kind>-<pid>-<random>: what a process
+# killed outright (kill -9, a worker that died) left behind is known by name and removed by the
+# next process that looks (remove_orphans).
+PREFIX = "pvard-"
+
+
+def unpack_folder(kind):
+    """A new temporary folder for this process to unpack an FMU or an SSP (``kind``) into."""
+    folder = tempfile.mkdtemp(prefix=f"{PREFIX}{kind}-{os.getpid()}-")
+    UNPACKED.append(folder)
+    return folder
 
 
 def remove_unpacked():
@@ -24,7 +37,30 @@ def remove_unpacked():
         shutil.rmtree(UNPACKED.pop(), ignore_errors=True)
 
 
-atexit.register(remove_unpacked)
+def remove_orphans():
+    """Remove the unpacked folders of processes that are gone (a killed sweep, a dead worker)."""
+    for folder in Path(tempfile.gettempdir()).glob(f"{PREFIX}*-*-*"):
+        owner = folder.name[len(PREFIX):].split("-")[1]
+        if owner.isdigit() and not _alive(int(owner)):
+            shutil.rmtree(folder, ignore_errors=True)
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process: alive, and not ours to clean
+        return True
+    return True
+
+
+def _at_exit():
+    remove_unpacked()
+    remove_orphans()  # the pool's workers are joined by now: what they could not remove goes too
+
+
+atexit.register(_at_exit)
 
 
 class FMUError(RuntimeError):
@@ -39,8 +75,7 @@ class Slave:
         self.description = read_model_description(self.path)
         self.name = self.description.modelName
         self.variables = {v.name: v for v in self.description.modelVariables}
-        self.directory = extract(check_members(self.path), unzipdir=tempfile.mkdtemp(prefix="pvard-fmu-"))
-        UNPACKED.append(self.directory)
+        self.directory = extract(check_members(self.path), unzipdir=unpack_folder("fmu"))
         self.log = stepper.Log()
         self.fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=self.directory,
                              modelIdentifier=self.description.coSimulation.modelIdentifier,

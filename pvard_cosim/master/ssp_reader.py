@@ -12,7 +12,6 @@ FMU's ``<flange>.reaction``, which is minus its force), by our FMUs' naming (``f
 ``flange.f``) or by the connectors' units (m/s against N)."""
 
 import math
-import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass, field
@@ -22,7 +21,7 @@ from pathlib import Path
 from ..archives import check_members
 from ..parameters import check_declared, declaration
 from .coupling import Link, Plan, model_description, model_variables
-from .instances import UNPACKED
+from .instances import unpack_folder
 
 COMPONENT_TYPES = {None, "application/x-fmu-sharedlibrary"}
 IMPLEMENTATIONS = {None, "any", "CoSimulation"}
@@ -71,8 +70,7 @@ def read(path):
 @lru_cache(maxsize=32)
 def _read(path, mtime, size):
     if path.suffix.lower() == ".ssp":
-        folder = Path(tempfile.mkdtemp(prefix="pvard-ssp-"))
-        UNPACKED.append(str(folder))
+        folder = Path(unpack_folder("ssp"))
         try:
             with zipfile.ZipFile(check_members(path)) as archive:
                 archive.extractall(folder)

@@ -15,6 +15,7 @@ ATOL = RTOL  # times each state's nominal magnitude
 # epsilons); looser than 1e-6 the reference is no longer ten times tighter than the
 # co-simulation's interface tolerance (1e-5) it judges.
 RTOL_RANGE = (1e-13, 1e-6)
+SLICE = 0.5  # s of simulated time per integration: a Ctrl-C keeps the rows sampled up to the last one
 
 
 def solve(system, *, stop_time, parameters=None, output_interval=1e-3, rtol=RTOL, until=None, every=None):
@@ -62,7 +63,7 @@ def _integrate(system, model, stop_time, check, every, until, options, sample, r
     t, y, events = 0.0, model.start.copy(), 0
     sides = model.sides_at(t, y)
     while t < stop_time:
-        t, y, sides, crossed = segment(system, model, t, min(check, stop_time), y, sides, options, sample)
+        t, y, sides, crossed = segment(system, model, t, min(check, stop_time, t + SLICE), y, sides, options, sample)
         events += crossed
         if t >= check and t < stop_time:
             if until(pd.DataFrame(rows)):

@@ -300,6 +300,9 @@ class Workers:
             self.client.close()
         if self.cluster is not None:
             self.cluster.close()
+        from ..master.instances import remove_orphans
+
+        remove_orphans()  # what workers that are already gone left (the rest goes at exit)
         return False
 
     def run(self, function, calls):
@@ -416,11 +419,15 @@ def _completed(pending, local):
 def worker_start():
     """In each pool worker: die with the sweep (Linux), and remove the FMUs it unpacked on exit
     (a pool worker ends without running atexit handlers)."""
+    import signal
+
     from ..master.instances import remove_unpacked
 
+    # the command turns SIGTERM into its Ctrl-C; a worker the pool terminates just ends (the
+    # parent removes what it unpacked, by its name)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if sys.platform.startswith("linux"):
         import ctypes
-        import signal
 
         ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
     multiprocessing.util.Finalize(None, remove_unpacked, exitpriority=10)

@@ -1,6 +1,7 @@
 """Co-simulation masters: the coupling derived from the model, consistent start, convergence to
 the reference, divergence reported, SSP export run by libcosim."""
 
+import warnings
 import zipfile
 
 import numpy as np
@@ -103,12 +104,31 @@ def test_at_a_flat_stack_the_default_master_halves_the_steps_that_do_not_converg
 
 
 def test_a_coupling_that_creates_energy_no_source_explains_is_refused():
-    # Gauss-Seidel at 1 ms through the flat stack: the explicit exchange pumps energy into the
-    # stiff contact; the run is refused instead of returning metres of motion
+    # Jacobi at 1 ms through the flat stack: the explicit exchange pumps energy into the stiff
+    # contact; the run is refused instead of returning metres of motion
     with pytest.raises(Diverged, match=r"diverged between t = [\d.]+ and [\d.]+ s: the coupling's energy residual is "
                                        r"[\d.e+]+ J \([\d.e+]+ J on the interface \w+\.flange_\w <-> \w+\.flange_\w\), "
                                        r"[\d.]+ times the [\d.e+]+ J the sources exchanged"):
-        cosimulate("CompliantSDS", master="gauss-seidel", step=1e-3, stop_time=3.0, parameters=FLAT)
+        cosimulate("CompliantSDS", master="jacobi", step=1e-3, stop_time=3.0, parameters=FLAT)
+
+
+@pytest.mark.parametrize("parameters, within", [
+    ({}, 0.01),                                                                            # was 6.7 % off
+    ({"I": 20, "J": 1, "plates": 0, "zeta": 0.15, "amplitude": 0.5e-3, "rpm": 296.0}, 0.01),  # was 16 % off
+    (FLAT, 0.02),                                                                          # was refused
+], ids=["defaults", "near lift-off", "flat stack"])
+def test_gauss_seidel_holds_what_is_known_at_its_new_value(parameters, within):
+    # each FMU after the first takes its already-stepped sources' outputs at t + h, held over the
+    # step (the semi-implicit Euler of the coupling, which keeps an oscillation's energy);
+    # ramping to them from their value at t, against the later FMUs' values held at t, made the
+    # loop gain or lose amplitude every period. The validation's 1 % target, 2 % at the flat stack.
+    stop = 3.0
+    reference_run = reference.solve("CompliantSDS", stop_time=stop, parameters=parameters)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the energy residual still warns: it is conservative for this scheme
+        run = cosimulate("CompliantSDS", master="gauss-seidel", step=1e-3, stop_time=stop, parameters=parameters)
+    late = lambda frame: np.ptp(frame.loc[frame["time"] >= stop - 1.0, "x_top"]) / 2
+    assert late(run) == pytest.approx(late(reference_run), rel=within)
 
 
 def test_a_blow_up_raises_with_the_time_and_the_interface():

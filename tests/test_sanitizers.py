@@ -61,7 +61,7 @@ MASTERS_DRIVER = textwrap.dedent("""
     cosimulate("CompliantSDS", stop_time=0.5, parameters={"amplitude": 2e-3})  # rollback, Jacobians
     for master in ("jacobi", "gauss-seidel"):
         cosimulate("CompliantSDS", master=master, step=1e-3, stop_time=0.3, extrapolation="derivative")
-    for refused in (dict(master="gauss-seidel", step=1e-3, stop_time=3.0, parameters={"amplitude": 2e-3}),
+    for refused in (dict(master="jacobi", step=1e-3, stop_time=3.0, parameters={"amplitude": 2e-3}),
                     dict(master="jacobi", step=2e-3, stop_time=3.0, parameters={"amplitude": 2e-3})):
         try:
             cosimulate("CompliantSDS", **refused)

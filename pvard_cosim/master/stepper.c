@@ -14,7 +14,8 @@
  *   JACOBI        every unit steps on the inputs at t (held, or extrapolated with the output
  *                 derivatives at t): what libcosim's fixed-step algorithm does.
  *   GAUSS_SEIDEL  units step in the given order; an input whose source already stepped is
- *                 interpolated towards its value at t + h.
+ *                 held at its value at t + h (semi-implicit Euler: an oscillation keeps its
+ *                 energy), the others at t.
  *   IJCSA         interface-Jacobian coupling (Sicklinger et al. 2014): inputs are ramps
  *                 towards unknown end values U; the end values solve U = L Y(U) by Newton's
  *                 method with the step sensitivities S = dY/dU measured by finite
@@ -136,7 +137,8 @@ typedef struct {
     unsigned long good_steps;
 
     double t;
-    double *y, *y_new, *dy, *u, *u_prev, *u_prev2, *u_end, *slope, *scale;
+    double *y, *y_new, *dy, *u, *u_prev, *u_prev2, *u_end, *slope, *scale, *given;
+    char *at_end;            /* Gauss-Seidel: the input is held at its source's new value */
     size_t nc, *coupled;     /* inputs fed by non-source units: the unknowns of IJCSA */
     double *U, *R, *dU, *S, *A, *y_base;
     size_t *pivot;
@@ -185,6 +187,8 @@ API Stepper *stepper_new(size_t n_units, size_t ny, size_t nr, size_t nu, size_t
     m->u_prev2 = zeros(nu, sizeof(double));
     m->u_end = zeros(nu, sizeof(double));
     m->slope = zeros(nu, sizeof(double));
+    m->given = zeros(nu, sizeof(double));
+    m->at_end = zeros(nu, sizeof(char));
     m->scale = zeros(nu, sizeof(double));
     m->coupled = zeros(nu, sizeof *m->coupled);
     m->U = zeros(nu, sizeof(double));
@@ -199,7 +203,7 @@ API Stepper *stepper_new(size_t n_units, size_t ny, size_t nr, size_t nu, size_t
     m->failed_index = -1;
     if (!m->units || !m->source || !m->sign || !m->offset || !m->quantity || !m->unit_of_output || !m->unit_of_input ||
         !m->bonds || !m->order || !m->y || !m->y_new || !m->y_base || !m->dy || !m->u || !m->u_prev ||
-        !m->u_prev2 || !m->u_end || !m->slope || !m->scale || !m->coupled || !m->U || !m->R || !m->dU ||
+        !m->u_prev2 || !m->u_end || !m->slope || !m->given || !m->at_end || !m->scale || !m->coupled || !m->U || !m->R || !m->dU ||
         !m->S || !m->A || !m->pivot || !m->energy || !m->power) {
         stepper_free(m);
         return NULL;
@@ -221,7 +225,8 @@ API void stepper_free(Stepper *m) {
     free(m->units); free(m->source); free(m->sign); free(m->offset); free(m->quantity); free(m->unit_of_output); free(m->unit_of_input);
     free(m->bonds);
     free(m->order); free(m->y); free(m->y_new); free(m->y_base); free(m->dy); free(m->u);
-    free(m->u_prev); free(m->u_prev2); free(m->u_end); free(m->slope); free(m->scale); free(m->coupled);
+    free(m->u_prev); free(m->u_prev2); free(m->u_end); free(m->slope); free(m->given); free(m->at_end);
+    free(m->scale); free(m->coupled);
     free(m->U); free(m->R); free(m->dU); free(m->S); free(m->A);
     free(m->pivot); free(m->power); free(m->energy);
     free(m);
@@ -348,8 +353,11 @@ static int set_inputs(Stepper *m, size_t k, double h) {
     Unit *x = &m->units[k];
     size_t j;
     if (!x->nu) return 0;
-    for (j = x->u0; j < x->u0 + x->nu; j++) m->slope[j] = (m->u_end[j] - m->u[j]) / h;
-    if (x->f.set_real(x->c, x->u_vr, x->nu, m->u + x->u0) > fmi2Warning) {
+    for (j = x->u0; j < x->u0 + x->nu; j++) {
+        m->given[j] = m->at_end[j] ? m->u_end[j] : m->u[j];
+        m->slope[j] = m->at_end[j] ? 0.0 : (m->u_end[j] - m->u[j]) / h;
+    }
+    if (x->f.set_real(x->c, x->u_vr, x->nu, m->given + x->u0) > fmi2Warning) {
         return fail_fmi(m, k, "fmi2SetReal", m->t);
     }
     /* an FMU that cannot interpolate its inputs holds them at their value at t */
@@ -543,9 +551,8 @@ static int explicit_step(Stepper *m, double h) {
         Unit *x = &m->units[k];
         if (m->kind == GAUSS_SEIDEL) {
             for (j = x->u0; j < x->u0 + x->nu; j++) {
-                if (m->units[m->unit_of_output[m->source[j]]].stepped) {
-                    m->u_end[j] = linked(m, j, m->y_new);
-                }
+                m->at_end[j] = (char)m->units[m->unit_of_output[m->source[j]]].stepped;
+                if (m->at_end[j]) m->u_end[j] = linked(m, j, m->y_new);
             }
         }
         if ((status = step_unit(m, k, h)) != 0) return status;

@@ -145,6 +145,8 @@ def cmd_build(args):
     from .fmu.check import stale_fmus
     from .models.fmus import ALL, PARTITIONS, coupling_text
 
+    if args.check and not Path(args.out).is_dir():
+        raise ValueError(f"--out {args.out}: no such folder; nothing to check (build writes it)")
     out = writable_folder(args.out)
     if args.check:
         stale = [(f"{name}.fmu", reason) for name, reason in stale_fmus(ALL.values(), out)]

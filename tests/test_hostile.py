@@ -27,7 +27,7 @@ from pvard_cosim.cli import main
 from pvard_cosim.master import cosimulate, export_ssp, simulate_system_fmu
 from pvard_cosim.orbits import period_map
 from pvard_cosim.parameters import check
-from pvard_cosim.physics import spring
+from pvard_cosim.physics import DiscSpring, spring
 from pvard_cosim.physics.fatigue import preload_ok
 
 # --- extreme physics: the default path gives the right answer or refuses -----------------
@@ -476,3 +476,18 @@ def test_ctrl_c_during_the_reference_keeps_the_rows_it_computed(tmp_path):
     _, err = run.communicate(timeout=60)
     assert run.returncode == 130, err
     assert len(pd.read_csv(out)) > 100  # the slices integrated before the signal
+
+
+def test_a_sweep_step_no_point_could_record_is_refused_up_front():
+    with pytest.raises(ValueError, match=r"step = 1e-300 s: a point runs up to 40 s, 4e\+301 rows; at most 1e\+07"):
+        sweep.run("CompliantSDS", {"rpm": [100.0]}, step=1e-300, progress=False)
+
+
+def test_a_disc_whose_load_is_beyond_floating_point_is_refused_by_name():
+    with pytest.raises(ValueError, match=r"disc 1e\+297 x 1 x 0.1 m \(H = 0.2 m\): its load \(eq. i\) is beyond floating"):
+        DiscSpring(outer_diameter=1e297, inner_diameter=1.0, thickness=0.1, height=0.2)
+
+
+def test_build_check_of_a_missing_folder_makes_nothing(tmp_path, capsys):
+    assert main(["build", "--check", "--out", str(tmp_path / "none")]) == 2
+    assert "no such folder; nothing to check" in capsys.readouterr().err and not (tmp_path / "none").exists()

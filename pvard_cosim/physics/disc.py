@@ -63,6 +63,13 @@ class DiscSpring:
         ratio_sq = (g / (g - 1)) ** 2
         object.__setattr__(self, "inv_M", ((g + 1) / (g - 1) - 2 / math.log(g)) * math.pi * ratio_sq)  # eq. ii
         object.__setattr__(self, "inv_N", math.pi / 6 * math.log(g) * ratio_sq)  # eq. iii
+        try:  # eq. i's numbers must exist: a disc given in mm as m, or 1e297 m across, has none
+            numbers = (self.load_factor, self.initial_stiffness, self.flat_load)
+        except (OverflowError, ZeroDivisionError):
+            numbers = (math.inf,)
+        if not all(math.isfinite(v) for v in numbers):
+            raise ValueError(f"disc {self.outer_diameter:g} x {self.inner_diameter:g} x {self.thickness:g} m (H = "
+                             f"{self.height:g} m): its load (eq. i) is beyond floating point; the lengths are in m")
 
     @property
     def r1(self):

@@ -24,7 +24,7 @@ from ..master.algorithms import DEFAULT as MASTER
 from ..master.excitation import SAMPLES, sampling_step
 from ..modes import modes, periodic_start
 from ..interrupted import Interrupted
-from ..parameters import check_grid, check_points, check_system, check_time, shown
+from ..parameters import MAX_ROWS, check_grid, check_points, check_system, check_time, shown
 from ..reference.systems import DEFAULTS, make, start_names
 from .metrics import CYCLES_SETTLED, METRICS, persistence, settled_time, steady_state
 from .duty import disc_duty
@@ -192,6 +192,9 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
         raise ValueError(f"start = {start!r} is not one of {', '.join(STARTS)}")
     if step is not None:
         check_time("step", step)
+        if MAX_TIME / step > MAX_ROWS:  # every point would fail on its row budget
+            raise ValueError(f"step = {step:g} s: a point runs up to {MAX_TIME:g} s, {MAX_TIME / step:.3g} rows; at "
+                             f"most {MAX_ROWS:.0e}: step >= {MAX_TIME / MAX_ROWS:g} s")
     if not isinstance(points, Iterable) or isinstance(points, (str, bytes, dict)):
         raise ValueError(f"points = {shown(points)} must be a list of points (parameter -> value)")
     points = list(itertools.islice(points, MAX_POINTS + 1))  # a generator is listed once, and no further

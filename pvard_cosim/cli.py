@@ -262,14 +262,21 @@ def _system_or_ssp(text):
 
 
 def write_csv(result, path):
-    """A DataFrame or a structured array (``as_frame=False``) as CSV, one header row of names."""
-    if hasattr(result, "to_csv"):
-        result.to_csv(path, index=False)
-        return
-    with open(path, "w", newline="") as file:
-        rows = csv.writer(file)
-        rows.writerow(result.dtype.names)
-        rows.writerows(result.tolist())
+    """A DataFrame or a structured array (``as_frame=False``) as CSV, one header row of names:
+    written whole or not at all (a temporary file renamed)."""
+    path = Path(path)
+    temporary = path.with_name(f".{path.name}.tmp")
+    try:
+        if hasattr(result, "to_csv"):
+            result.to_csv(temporary, index=False)
+        else:
+            with open(temporary, "w", newline="") as file:
+                rows = csv.writer(file)
+                rows.writerow(result.dtype.names)
+                rows.writerows(result.tolist())
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
 
 
 def cmd_validate(args):
@@ -636,16 +643,30 @@ def _unmake():
     MADE.clear()
 
 
-def _terminated(number, frame):
-    """SIGTERM (a scheduler's or a user's kill) ends a verb as Ctrl-C does: rows kept, folders removed."""
-    raise KeyboardInterrupt("terminated")
+def _stopped(number, frame):
+    """The first Ctrl-C or SIGTERM (a scheduler's or a user's kill) stops the verb: what it has
+    computed is then written and its folders removed, and a second one, which would cut that
+    short (a CSV of a header and no rows), is ignored until the command ends (kill -9 still works)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise KeyboardInterrupt("terminated" if number == signal.SIGTERM else "interrupted")
 
 
 def main(argv=None):
     """Run one verb: 0 on success; a user error (bad value, file, configuration) or a run that
     failed is one line on stderr and exit code 2; Ctrl-C keeps what was done, says where, 130."""
     MADE.clear()
-    signal.signal(signal.SIGTERM, _terminated)
+    # (a signal the caller ignores, as a job started in the background ignores Ctrl-C, stays ignored)
+    before = {number: signal.signal(number, _stopped) for number in (signal.SIGINT, signal.SIGTERM)
+              if signal.getsignal(number) is not signal.SIG_IGN}
+    try:
+        return _main(argv)
+    finally:  # a caller in the same process (a test) gets its own handlers back
+        for number, handler in before.items():
+            signal.signal(number, handler)
+
+
+def _main(argv):
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as parsed:  # --help, or a bad argument (one line already printed)
@@ -660,7 +681,7 @@ def main(argv=None):
         _unmake()
         return 2
     except KeyboardInterrupt as stopped:
-        print(f"pvard-cosim {args.verb}: {stopped or 'interrupted'}", file=sys.stderr)
+        print(f"pvard-cosim {args.verb}: {str(stopped) or 'interrupted'}", file=sys.stderr)
         return 130
     return 0
 

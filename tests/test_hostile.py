@@ -491,3 +491,20 @@ def test_a_disc_whose_load_is_beyond_floating_point_is_refused_by_name():
 def test_build_check_of_a_missing_folder_makes_nothing(tmp_path, capsys):
     assert main(["build", "--check", "--out", str(tmp_path / "none")]) == 2
     assert "no such folder; nothing to check" in capsys.readouterr().err and not (tmp_path / "none").exists()
+
+
+def test_a_ramp_too_short_to_be_one_is_refused():
+    with pytest.raises(ValueError, match=r"ramp = 1e-300 revolutions: a ramp is 0 \(none\) or at least 1e-06"):
+        cosimulate("CompliantSDS", stop_time=0.01, parameters={"ramp": 1e-300})
+
+
+def test_a_second_ctrl_c_while_the_rows_are_written_leaves_them_whole(tmp_path):
+    out = tmp_path / "r.csv"
+    run = started(tmp_path, "simulate", "CompliantSDS", "--stop-time", "3000", "--out", str(out))  # ~20 s
+    time.sleep(4)
+    os.killpg(run.pid, signal.SIGINT)
+    time.sleep(0.05)  # while it gathers and writes what it computed
+    os.killpg(run.pid, signal.SIGINT)
+    run.communicate(timeout=60)
+    rows = pd.read_csv(out)
+    assert run.returncode == 130 and len(rows) > 100 and np.isfinite(rows["x_top"]).all()

@@ -52,7 +52,10 @@ def _alive(pid):
         return False
     except PermissionError:  # another user's process: alive, and not ours to clean
         return True
-    return True
+    try:  # a zombie (a killed worker its new parent has not reaped) answers, but is gone
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except (OSError, IndexError):  # no /proc (macOS, Windows): it answered, so it is there
+        return True
 
 
 def _at_exit():

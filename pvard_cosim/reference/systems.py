@@ -54,6 +54,9 @@ def parameters_of(system, parameters):
     return {**DEFAULTS[system], **values}
 
 
+MIN_RAMP = 1e-6  # revolutions
+
+
 @dataclass
 class Rock:
     """a r(t) sin(omega t), omega = lobes x the rotary speed [rad/s]: r the smoothstep
@@ -64,6 +67,12 @@ class Rock:
     omega: float
     ramp: float = 0.0
     lobes: int = 1
+
+    def __post_init__(self):
+        # the smoothstep's rate goes as 1 / ramp^2: a ramp of 1e-300 revolutions makes it 0 / 0
+        # (NaN in the rock FMU's start); a ramp shorter than a microrevolution is no ramp
+        if 0 < self.ramp < MIN_RAMP:
+            raise ValueError(f"ramp = {self.ramp:g} revolutions: a ramp is 0 (none) or at least {MIN_RAMP:g}")
 
     def motion(self, t):
         sine, cosine = math.sin(self.omega * t), self.omega * math.cos(self.omega * t)

@@ -11,9 +11,9 @@ from .rig import DrillString
 
 
 # In dynamics the friction's sign follows the compression rate, regularised as
-# tanh(rate/FRICTION_RATE): smooth, so integrators see no chatter, and within 1 % of the full
-# friction load above 2.6 FRICTION_RATE. 1 mm/s lies well below the rates of the study's runs
-# (a omega ~ 10 mm/s).
+# tanh(rate/FRICTION_RATE): smooth, so integrators see no chatter. The load is within 1 % of
+# the full friction load above 2.6 FRICTION_RATE, a cycle's dissipation above a stroke-rate
+# amplitude of about 7 FRICTION_RATE; the study's sweeps run at a median 40-53 (docs/friction.md).
 FRICTION_RATE = 1e-3
 
 

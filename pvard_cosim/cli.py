@@ -9,7 +9,7 @@ from pathlib import Path
 
 from . import spring_curves
 from .interrupted import Interrupted
-from .parameters import check_time
+from .parameters import check_time, check_value
 from .physics import DiscSpring, spring
 from .physics.friction import ENERGY, STUDY
 from .physics.units import LENGTH_UNITS, length
@@ -353,6 +353,12 @@ def cmd_map(args):
 
     if args.x == args.y:
         raise ValueError(f"--x and --y are both {args.x}: a map needs two parameters")
+    for axis, name, ends in (("x", args.x, args.x_range), ("y", args.y, args.y_range)):
+        for end in ends:  # the range's ends, named by their option (the grid between them is then valid)
+            try:
+                check_value(args.system, name, end)
+            except ValueError as error:
+                raise ValueError(f"--{axis}-range {ends[0]:g} {ends[1]:g}: {error}") from None
     grid = {args.x: np.linspace(*args.x_range, args.points).tolist(), args.y: np.linspace(*args.y_range, args.points).tolist()}
     base = dict(args.set or [])
     points = sweep.points_of(args.system, grid, base)

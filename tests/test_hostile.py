@@ -161,6 +161,8 @@ def test_the_lds_advisor_checks_its_settings_too():
     (["simulate", "CompliantSDS", "--master", "jacobi", "--tolerance", "1e-4"],
      r"tolerance = 0.0001: the jacobi master has no error control"),
     (["map", "CompliantSDS", "--x", "zeta", "--y", "zeta"], r"--x and --y are both zeta"),
+    (["map", "CompliantSDS", "--y", "amplitude", "--y-range", "-0.001", "0.001"],
+     r"--y-range -0.001 0.001: amplitude = -0.001 is outside the allowed range \[0, inf\)"),
     (["study", "--rpm-step", "0"], r"argument --rpm-step: '0' must be a whole number >= 1"),
     (["study", "--rpm-step", "-10"], r"argument --rpm-step: '-10' must be a whole number >= 1"),
 ], ids=lambda v: " ".join(v)[:40] if isinstance(v, list) else None)

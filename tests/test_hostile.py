@@ -510,3 +510,10 @@ def test_a_second_ctrl_c_while_the_rows_are_written_leaves_them_whole(tmp_path):
     run.communicate(timeout=60)
     rows = pd.read_csv(out)
     assert run.returncode == 130 and len(rows) > 100 and np.isfinite(rows["x_top"]).all()
+
+
+def test_a_tiny_rock_amplitude_is_not_flagged_for_rounding_in_the_energy_balance():
+    # at 1e-12 m the residual per revolution is rounding (below the master's 1e-9 J noise floor);
+    # the row had been flagged untrusted by a share of it
+    row = sweep.simulate_point("CompliantSDS", {"rpm": 200.0, "amplitude": 1e-12})
+    assert row["converged"] and row["error"] == "" and row["energy_error"] == 0.0

@@ -7,9 +7,9 @@ carries the energy the source puts into the system.
 A stretch of a run whose coupling residual exceeds the energy the sources exchanged with the
 system over it (``REFUSED_SHARE`` of it) is a response no energy input can explain: it is refused
 (:class:`Diverged`). Measured on the validation cases, over one-second stretches: an explicit
-master that blows up goes from 1.1 to 100 and beyond (Jacobi at 2 and 4 ms, Gauss-Seidel at 1 and
-2 ms through the flat stack: metres of motion); one that is merely inaccurate stays below 0.09
-(Jacobi at 1 ms, 10 % off); the interface-Jacobian master below 4e-5. Sweeps flag the inaccurate
+master that blows up goes from 1.1 to 100 and beyond (Jacobi at 1, 2 and 4 ms through the flat
+stack: metres of motion); one that is merely inaccurate stays below 0.09 (Jacobi at 1 ms, 10 %
+off); the interface-Jacobian master below 4e-5. Sweeps flag the inaccurate
 rows (``ENERGY_TOLERANCE``, :mod:`pvard_cosim.sweep.metrics`)."""
 
 import numpy as np
@@ -19,12 +19,20 @@ from .coupled import Diverged
 
 REFUSED_SHARE = 1.0
 # What an accurate coupling keeps its residual within, as a share of the energy it carried.
-# Calibrated on the validation cases: the explicit masters' amplitude error is 10-20 times this
-# ratio (Gauss-Seidel at 1 ms: 2.7e-3 and 4.9 %; at 0.2 ms: 4.9e-4 and 0.95 %; Jacobi at 1 ms:
-# 1.0e-2 and 10 %), the interface-Jacobian master at its tolerance 1e-5 stays below 5e-6.
+# Calibrated on the validation cases: Jacobi's amplitude error is 10-20 times this ratio (at
+# 1 ms: 1.0e-2 and 10 %); for Gauss-Seidel, whose exchange is semi-implicit, it is conservative
+# (1 ms: 2.6e-3 and 0.65 %); the interface-Jacobian master at its tolerance 1e-5 stays below 5e-6.
 ENERGY_TOLERANCE = 1e-3
 NOISE = 1e-9  # J: residuals below this are rounding, whatever was exchanged
 RESIDUAL, CARRIED, EXCHANGED = range(len(stepper.ENERGIES))
+
+
+def share_of(residual, carried):
+    """``residual`` over ``carried`` [J]: 0 where the residual is rounding (NOISE, as at a rock
+    amplitude of 1e-12 m, where it flagged a sound row), infinite where nothing was carried."""
+    if residual <= NOISE:
+        return 0.0
+    return residual / carried if carried > 0 else float("inf")
 
 
 class Energies:
@@ -49,11 +57,8 @@ class Energies:
     def share(self, rows):
         """The coupling's energy residual over the energy the couplings carried, over ``rows``."""
         columns = self.columns(rows[[0, -1]])
-        carried = columns["energy_exchanged"][1] - columns["energy_exchanged"][0]
-        residual = columns["energy_residual"][1] - columns["energy_residual"][0]
-        if residual <= NOISE:
-            return 0.0
-        return residual / carried if carried > 0 else float("inf")
+        return share_of(columns["energy_residual"][1] - columns["energy_residual"][0],
+                        columns["energy_exchanged"][1] - columns["energy_exchanged"][0])
 
     def check(self, times, rows):
         """Refuses a stretch of a run (its rows, the first one where it starts) whose coupling

@@ -17,7 +17,7 @@ import numpy as np
 
 SETTLE = 2e-3  # what the transient may still change, relative to the amplitude
 CYCLES_SETTLED = 2  # ... for this many successive revolutions
-from ..master.energy import ENERGY_TOLERANCE  # per steady revolution here
+from ..master.energy import ENERGY_TOLERANCE, share_of  # per steady revolution here
 from .duty import DUTY
 
 METRICS = ("x_top_amplitude", "delta_stack_min", "delta_stack_max", "F_bit_min", "F_bit_mean", "F_bit_max",
@@ -124,12 +124,8 @@ def _energies(frame, window, rpm, amplitude):
     if "energy_residual" not in frame:
         return work, math.nan
     residual, exchanged = (frame[c].to_numpy() for c in ("energy_residual", "energy_exchanged"))
-    share = [_share(residual[r[-1]] - residual[r[0]], exchanged[r[-1]] - exchanged[r[0]]) for r in window]
+    share = [share_of(residual[r[-1]] - residual[r[0]], exchanged[r[-1]] - exchanged[r[0]]) for r in window]
     return work, float(max(share))
-
-
-def _share(part, whole):
-    return part / whole if whole > 0 else (0.0 if part == 0 else math.inf)
 
 
 def _problem(metrics, flat_at, travel):

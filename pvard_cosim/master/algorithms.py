@@ -81,23 +81,28 @@ class Master:
         check = every if until else stop_time
         self.interrupted = False
         while True:
-            try:  # the loop returns every SLICE of simulated time, so that Ctrl-C is seen
+            # the loop returns every SLICE of simulated time, so that Ctrl-C is seen; it may land
+            # anywhere in this body (Python runs the handler between two bytecodes), and wherever
+            # it lands the rows recorded so far are kept
+            try:
                 filled = c.run(min(check, stop_time, c.time + SLICE), stop_time, times, rows, filled)
+                if filled < 0:  # the buffers are full: twice the room, and on
+                    filled = -1 - filled
+                    times, rows = np.resize(times, 2 * len(times)), np.resize(rows, (2 * len(rows), c.width))
+                    continue
+                if filled - judged > ENERGY_WINDOW:
+                    self.energies.check(times[judged:filled], rows[judged:filled])
+                    judged = filled - 1
+                t = c.time
+                if t >= stop_time * (1 - 1e-12) or (until and t >= check and until(times[:filled], rows[:filled])):
+                    break
+                if until and t >= check:
+                    check += every
             except KeyboardInterrupt:
                 self.interrupted = True
                 break
-            if filled < 0:  # the buffers are full: twice the room, and on
-                filled = -1 - filled
-                times, rows = np.resize(times, 2 * len(times)), np.resize(rows, (2 * len(rows), c.width))
-                continue
-            if filled - judged > ENERGY_WINDOW:
-                self.energies.check(times[judged:filled], rows[judged:filled])
-                judged = filled - 1
-            t = c.time
-            if t >= stop_time * (1 - 1e-12) or (until and t >= check and until(times[:filled], rows[:filled])):
-                break
-            if until and t >= check:
-                check += every
+        if filled < 0:  # interrupted before the full buffers were grown: their rows are all recorded
+            filled = -1 - filled
         if filled - judged > 2 and filled > ENERGY_WINDOW:  # the last stretch, at full length
             self.energies.check(times[filled - 1 - ENERGY_WINDOW:filled], rows[filled - 1 - ENERGY_WINDOW:filled])
         self.wall_time = clock.perf_counter() - started

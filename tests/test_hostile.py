@@ -517,3 +517,16 @@ def test_a_tiny_rock_amplitude_is_not_flagged_for_rounding_in_the_energy_balance
     # the row had been flagged untrusted by a share of it
     row = sweep.simulate_point("CompliantSDS", {"rpm": 200.0, "amplitude": 1e-12})
     assert row["converged"] and row["error"] == "" and row["energy_error"] == 0.0
+
+
+def test_ctrl_c_stops_a_dask_sweep_in_one_line(tmp_path):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    run = started(tmp, "sweep", long_sweep(tmp_path), "--out", str(tmp_path / "out"), "--scheduler", "local")
+    time.sleep(12)  # the LocalCluster's two workers started, and points running on them
+    signalled = time.perf_counter()
+    os.killpg(run.pid, signal.SIGINT)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 130 and time.perf_counter() - signalled < 5, err
+    assert "Traceback" not in err and err.strip().splitlines()[-1].startswith("pvard-cosim sweep: interrupted after")
+    assert unpacked(tmp) == []

@@ -370,8 +370,17 @@ class Workers:
         from dask.distributed import Client, LocalCluster
 
         if self.scheduler == "local":
-            self.cluster = LocalCluster(n_workers=os.cpu_count(), threads_per_worker=1, processes=True,
-                                        silence_logs=logging.ERROR)
+            # its worker processes start with Ctrl-C ignored (a started process keeps an ignored
+            # signal): a Ctrl-C to the terminal's group stops this sweep, which closes the
+            # cluster, instead of printing every worker's traceback
+            import signal
+
+            before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            try:
+                self.cluster = LocalCluster(n_workers=os.cpu_count(), threads_per_worker=1, processes=True,
+                                            silence_logs=logging.ERROR)
+            finally:
+                signal.signal(signal.SIGINT, before)
             self.client = Client(self.cluster)
         else:
             self.client = connect(self.scheduler)

@@ -530,3 +530,11 @@ def test_ctrl_c_stops_a_dask_sweep_in_one_line(tmp_path):
     assert run.returncode == 130 and time.perf_counter() - signalled < 5, err
     assert "Traceback" not in err and err.strip().splitlines()[-1].startswith("pvard-cosim sweep: interrupted after")
     assert unpacked(tmp) == []
+
+
+def test_a_fast_excitation_point_settles_within_the_row_budget():
+    # 20000 rpm x 8 lobes at 100 samples a lobe: 40 s would be 1.07e7 rows, over the budget; the
+    # run is capped at the budget (37 s), and the settle rule is checked every 0.1 s, not every
+    # 0.375 ms revolution (each check reads the whole run: 270 s for this point before)
+    row = sweep.simulate_point("CompliantSDS", {"rpm": 20000.0, "lobes": 8})
+    assert row["error"] == "" and row["converged"] and 0 < row["x_top_amplitude"] < 1e-6

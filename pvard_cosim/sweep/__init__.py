@@ -34,6 +34,7 @@ ENGINES = SWEEP
 STARTS = ("periodic", "rest")  # on the linearised periodic response, or at static equilibrium
 MAX_TIME = 40.0  # s, or the revolutions the settle rule needs: a point not settled by then is unsettled
 STATIC_TIME = 1.0  # s: an unexcited point stays at its static equilibrium; this long shows it
+CHECK_EVERY = 0.1  # s of simulated time between two checks of the settle rule, at most (whole revolutions)
 MAX_POINTS = 1_000_000  # a larger grid is split by the user: its points alone take gigabytes
 LARGE = 200  # points: a sweep this large says what it will cost before it starts
 # Seconds of one core per point at the inferred operating point, from bench/bench_sweep.py on
@@ -71,7 +72,14 @@ def simulate_point(system, point, master=MASTER, step=None, engine="cosimulation
             period = 60.0 / rpm / int(parameters["lobes"])  # of the excitation
             interval = sampling_step(period, step)
             persist = persistence(modes(system, point), period)
-            options = dict(stop_time=max(MAX_TIME, (CYCLES_SETTLED + 1) * period), every=period,
+            # MAX_TIME, or less where it would record more than a run may (20000 rpm x 8 lobes at
+            # 100 samples a lobe: 37 s): a point not settled by then is unsettled, not refused
+            longest = min(MAX_TIME, 0.99 * MAX_ROWS * interval)
+            # the settle rule is checked every revolution, or every whole number of them in
+            # CHECK_EVERY: each check reads the whole run so far, so at 20000 rpm x 8 lobes a check
+            # per revolution made the run's cost grow with its square (270 s for a point)
+            every = period * max(1, math.floor(CHECK_EVERY / period))
+            options = dict(stop_time=max(longest, (CYCLES_SETTLED + 1) * period), every=every,
                            until=lambda frame: not math.isnan(settled_time(frame, period, persist, latest=True)))
             # on the periodic orbit the rock is already in full motion: no ramp (unless asked for)
             begin = {"ramp": 0.0, **point, **periodic_start(system, point)} if start == "periodic" else {}

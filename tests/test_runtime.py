@@ -239,6 +239,19 @@ def test_co_simulation_extrapolates_inputs_with_their_derivatives(fmu):
     assert np.abs(ramp_position(fmu, False) - x1).max() > TOL_POSITION
 
 
+@pytest.mark.parametrize("tiny", [5e-324, 1e-300, 1e-16])
+def test_a_step_below_the_clocks_resolution_moves_time_on(fmu, tiny):
+    """A step too short for an implicit step (its 1/h overflows at 5e-324 s) is taken, and the
+    run after it is the run without it: the states moved by f*h, below their tolerance."""
+    plain, with_tiny = initialized(fmu, start={"F": F_CONST}), initialized(fmu, start={"F": F_CONST})
+    with_tiny.doStep(0.0, tiny)  # fmpy raises on fmi2Error
+    assert with_tiny.getRealStatus(fmi2LastSuccessfulTime) == tiny
+    with_tiny.doStep(tiny, DT)
+    plain.doStep(0.0, DT)
+    moved, expected = (np.array(i.getReal(STATES)) for i in (with_tiny, plain))
+    assert np.abs(moved - expected).max() < TOL_POSITION
+
+
 def test_stiff_sub_system_takes_no_tiny_steps_and_kinks_are_located(fmu):
     messages = []
     simulate_fmu(str(fmu[0]), fmi_type="CoSimulation", stop_time=STOP, output_interval=DT,

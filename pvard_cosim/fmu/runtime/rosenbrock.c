@@ -275,6 +275,15 @@ static int fail(char *msg, size_t size, double t, Failure reason) {
     return -1;
 }
 
+static int euler(const Rodas4Problem *p, const Work *w, Rodas4Stats *stats, double t, double h,
+                 double *y) {
+    size_t k;
+    stats->evaluations++;
+    if (p->rhs(p->ctx, t, y, w->f0) != 0 || !all_finite(w->f0, p->n)) return -1;
+    for (k = 0; k < p->n; k++) y[k] += h * w->f0[k];
+    return 0;
+}
+
 int rodas4_integrate(const Rodas4Problem *p, double *h, Rodas4Stats *stats, double *t,
                      double tend, double *y, char *msg, size_t size) {
     const Work w = split_work(p);
@@ -294,8 +303,10 @@ int rodas4_integrate(const Rodas4Problem *p, double *h, Rodas4Stats *stats, doub
     while (*t < tend) {
         Failure f;
         /* What is left is below the clock's resolution (a master that sums t += h ends ~1e-17 s
-           short): time moves on, the states by less than their round-off. */
-        if (tend - *t <= 10.0 * DBL_EPSILON * fmax(fabs(*t), fabs(tend))) {
+           short; a step of 5e-324 s from t = 0): too short for an implicit step, whose 1/h
+           overflows, and so short that an explicit Euler step is exact to round-off. */
+        if (tend - *t <= 10.0 * DBL_EPSILON * fmax(1.0, fmax(fabs(*t), fabs(tend)))) {
+            if (euler(p, &w, stats, *t, tend - *t, y) != 0) return fail(msg, size, *t, FAIL_RHS);
             *t = tend;
             break;
         }

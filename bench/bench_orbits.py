@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from pvard_cosim import sweep
-from pvard_cosim.advise import advise
+from pvard_cosim.advisor import advise
 from pvard_cosim.orbits import frequency_response
 
 FIGURE_34 = {"I": 20, "J": 1, "plates": 0, "zeta": 0.15, "amplitude": 1.4e-3}

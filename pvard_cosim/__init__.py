@@ -26,15 +26,24 @@ for _folder in ("models", "fmus"):
     _map_from_a_source_checkout(_folder)
 
 
-def cosimulate(system, **options):
-    """See :func:`pvard_cosim.master.cosimulate` (imported lazily: it loads fmpy)."""
-    from .master import cosimulate as run
+# The public API, each loaded on first use (PEP 562): ``import pvard_cosim`` loads neither fmpy
+# nor scipy nor pandas, and a script pays only for what it runs.
+_FUNCTIONS = {"cosimulate": "master", "simulate_system_fmu": "master", "export_ssp": "master",
+              "frequency_response": "orbits", "advise": "advisor"}
+_MODULES = {"sweep", "reference", "modes", "physics", "orbits", "master", "advisor", "parameters", "validation"}
+__all__ = [*_FUNCTIONS, "sweep", "reference", "modes", "physics", "__version__"]
 
-    return run(system, **options)
+
+def __getattr__(name):
+    """``pvard_cosim.cosimulate``, ``pvard_cosim.sweep.run``, ... without importing them first."""
+    import importlib
+
+    if name in _FUNCTIONS:
+        return getattr(importlib.import_module(f".{_FUNCTIONS[name]}", __name__), name)
+    if name in _MODULES:
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'pvard_cosim' has no attribute {name!r}")
 
 
-def frequency_response(system, **options):
-    """See :func:`pvard_cosim.orbits.frequency_response` (imported lazily: it loads fmpy)."""
-    from .orbits import frequency_response as response
-
-    return response(system, **options)
+def __dir__():
+    return sorted({*globals(), *_FUNCTIONS, *_MODULES})

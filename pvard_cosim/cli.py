@@ -438,7 +438,7 @@ def _setting(text):
 def cmd_advise(args):
     """The best tool settings for a speed range or a rig's speeds, judged at the rig's tolerances."""
     from . import plots  # matplotlib, loaded only by a verb that draws
-    from .advise import DEFINITION, SETTINGS, advise
+    from .advisor import DEFINITION, SETTINGS, advise
 
     out = writable_folder(args.out)
     settings = dict(args.setting or [])

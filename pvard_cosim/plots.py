@@ -215,7 +215,7 @@ def _known_true(value):
 
 def advice_figure(table, path, names, title, top=5):
     """The p-VARD index over rotary speed for the ``top`` best settings of an
-    :func:`~pvard_cosim.advise.advise` table (one curve per setting of ``names``); points where
+    :func:`~pvard_cosim.advisor.advise` table (one curve per setting of ``names``); points where
     a constraint fails (index 0) are marked x; the worst case over the rig's tolerances, where a
     point was judged, as a filled square with the speed tolerance as its bar."""
     fig, ax = plt.subplots(figsize=(7.5, 4.6))

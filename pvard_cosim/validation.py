@@ -98,7 +98,7 @@ CASES = (
          LIFT_OFF, "orbit"),
     # inside Figure 34's bistable band (folds at 260.8 and 273.3 rpm): each stable orbit, started on
     Case("bistable, lower orbit", "CompliantSDS", {**FIGURE_34, "rpm": 266.0}, 2.0, 0.01, 1e-3, ("ijcsa",),
-         "Two stable orbits coexist at 266 rpm (README, Periodic orbits); this is the lower one (7.1 mm, the stack "
+         "Two stable orbits coexist at 266 rpm (docs/orbits.md); this is the lower one (7.1 mm, the stack "
          "stays pressed): a run started on it stays on it.", "lower"),
     Case("bistable, upper orbit", "CompliantSDS", {**FIGURE_34, "rpm": 266.0}, 2.0, 0.01, 1e-3, ("ijcsa",),
          "The upper of the two stable orbits at 266 rpm (13.1 mm: the stack lifts off by 4 mm every revolution). "

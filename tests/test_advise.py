@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from pvard_cosim import sweep
-from pvard_cosim.advise import CONSTRAINTS, MU, TOLERANCES, WIDEN, advise, index_of
+from pvard_cosim.advisor import CONSTRAINTS, MU, TOLERANCES, WIDEN, advise, index_of
 from pvard_cosim.cli import main
 from pvard_cosim.modes import modes
 from pvard_cosim.physics import weight_on_bit
@@ -110,7 +110,7 @@ def test_the_recommended_setting_re_simulated_has_the_reported_index_and_margins
     # cosimulate on its own (periodic start, unramped, at the default master's step on a whole
     # number of samples per revolution, long enough to settle), the index and the bit-contact
     # margin of the last revolution: the advisor's within 0.5 % (the compliant case is within
-    # 0.02 % of the reference in amplitude; a sampled extreme is off by up to 0.05 %, README)
+    # 0.02 % of the reference in amplitude; a sampled extreme is off by up to 0.05 %, docs/validation/validation.md)
     from pvard_cosim import cosimulate
     from pvard_cosim.modes import periodic_start
     from pvard_cosim.sweep import sampling_step
@@ -133,7 +133,7 @@ def test_requiring_more_hours_never_raises_the_best_index(advice):
 
 
 def test_a_stack_that_goes_flat_at_the_target_speed_is_never_recommended():
-    # a 2 mm rock flattens the soft stacks at resonance (no plates: flat from 1.45 mm, README)
+    # a 2 mm rock flattens the soft stacks at resonance (no plates: flat from 1.45 mm, docs/results.md)
     table = advise("CompliantSDS", rpm=(250, 350), hours=100, amplitude=2e-3,
                    settings={"I": [20], "J": [1], "plates": [0, 1], "zeta": [0.15]})
     assert table["flat"].astype(bool).any()

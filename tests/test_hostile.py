@@ -22,7 +22,7 @@ import pandas as pd
 import pytest
 
 from pvard_cosim import reference, sweep, validation
-from pvard_cosim.advise import advise
+from pvard_cosim.advisor import advise
 from pvard_cosim.cli import main
 from pvard_cosim.master import cosimulate, export_ssp, simulate_system_fmu
 from pvard_cosim.orbits import period_map
@@ -56,6 +56,40 @@ def test_a_step_too_coarse_for_the_excitation_is_refused_and_a_coarse_one_warned
         simulate_system_fmu("CompliantSDS", stop_time=0.01, parameters=FAST, output_interval=1e-3)
     with pytest.warns(UserWarning, match=r"step = 1e-05 s gives 25 samples per period"):
         cosimulate("CompliantSDS", stop_time=0.01, parameters=FAST, step=1e-5)
+
+
+def test_a_rock_that_tears_the_tool_apart_is_said_to_be_beyond_the_model():
+    # a 1 m rock amplitude under a 26 mm stack: the top mass is thrown metres up; the numbers are
+    # computed (the reference too: 1 s in about 9 s) but are not physics, and every run says so
+    beyond = r"CompliantSDS: the stack compression ranges over \[-\d.*separated by more than the tool's travel"
+    giant = {"amplitude": 1.0}
+    for run in (lambda: cosimulate("CompliantSDS", stop_time=1.0, parameters=giant),
+                lambda: simulate_system_fmu("CompliantSDS", stop_time=1.0, parameters=giant, as_frame=False),
+                lambda: reference.solve("CompliantSDS", stop_time=0.5, parameters=giant)):
+        with pytest.warns(UserWarning, match=beyond):
+            run()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        cosimulate("CompliantSDS", stop_time=1.0, parameters={"amplitude": 1e-3})  # within the tool: silent
+
+
+def test_a_step_below_the_clocks_resolution_is_taken(tmp_path):
+    # doStep(0, 5e-324) failed: the implicit step's 1/h overflowed; an Euler step is exact there
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    path = os.path.join(os.path.dirname(__file__), "..", "fmus", "CompliantSDS.fmu")
+    description = read_model_description(path)
+    fmu = FMU2Slave(guid=description.guid, unzipDirectory=extract(path, str(tmp_path)), instanceName="tiny",
+                    modelIdentifier=description.coSimulation.modelIdentifier)
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    fmu.doStep(0.0, 5e-324)  # fmpy raises on fmi2Error
+    fmu.doStep(5e-324, 1e-3)
+    fmu.terminate()
+    fmu.freeInstance()
 
 
 def test_a_step_longer_than_the_run_is_refused():

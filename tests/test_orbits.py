@@ -14,7 +14,7 @@ from pvard_cosim.orbits import NotConverged, frequency_response, period_map, sho
 from pvard_cosim.orbits.response import land, stable_orbits
 from pvard_cosim.orbits.shooting import TOLERANCE, linear_start
 
-# Figure 34's largest curve at the inferred operating point (README): the stack lifts off at resonance
+# Figure 34's largest curve at the inferred operating point (docs/results.md): the stack lifts off at resonance
 FIGURE_34 = {"I": 20, "J": 1, "plates": 0, "zeta": 0.15, "amplitude": 1.4e-3}
 BAND = (255.0, 280.0)  # around its fold
 

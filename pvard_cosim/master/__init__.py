@@ -9,6 +9,7 @@ import numpy as np
 
 from ..interrupted import Interrupted
 from ..parameters import check, check_rows, check_run, check_time
+from ..travel import warn_outside
 from .algorithms import DEFAULT, MASTERS, Master, master_class
 from .coupled import Diverged
 from .energy import ENERGY_TOLERANCE
@@ -68,8 +69,10 @@ def cosimulate(system, *, master=DEFAULT, step=None, stop_time=None, parameters=
     the_plan, notes = replaced(plan(system, values), replace)
     if notes:
         warnings.warn("; ".join(notes), stacklevel=2)
-    return _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, master,
-                as_frame, notes)
+    result = _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, master,
+                  as_frame, notes)
+    warn_outside(system, values, result)
+    return result
 
 
 def simulate_system_fmu(system, *, stop_time, parameters=None, output_interval=None, until=None, every=None,
@@ -83,8 +86,10 @@ def simulate_system_fmu(system, *, stop_time, parameters=None, output_interval=N
     output_interval = step_for(period({**system_defaults(system), **values}), output_interval, 1e-3,
                                "output_interval")
     check_rows(stop_time, output_interval)
-    return _run(master_class(DEFAULT), system_plan(system, values), output_interval, None, None, None, stop_time,
-                until, every, "system FMU", as_frame)
+    result = _run(master_class(DEFAULT), system_plan(system, values), output_interval, None, None, None, stop_time,
+                  until, every, "system FMU", as_frame)
+    warn_outside(system, values, result)
+    return result
 
 
 def _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, name, as_frame,

@@ -7,6 +7,7 @@ import numpy as np
 
 from ..interrupted import Interrupted
 from ..parameters import check_run, check_time
+from ..travel import warn_outside
 from .systems import DEFAULTS, make
 
 RTOL = 1e-9
@@ -53,6 +54,7 @@ def solve(system, *, stop_time, parameters=None, output_interval=1e-3, rtol=RTOL
                           pd.DataFrame(rows)) from None
     frame = pd.DataFrame(rows)
     frame.attrs["events"] = events
+    warn_outside(system, parameters or {}, frame)
     return frame
 
 

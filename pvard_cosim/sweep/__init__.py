@@ -10,6 +10,7 @@ import math
 import multiprocessing.util
 import os
 import sys
+import warnings
 from collections.abc import Iterable
 from pathlib import Path
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -26,6 +27,7 @@ from ..modes import modes, periodic_start
 from ..interrupted import Interrupted
 from ..parameters import MAX_ROWS, check_grid, check_points, check_system, check_time, shown
 from ..reference.systems import DEFAULTS, make, start_names
+from ..travel import OutsideTravel, strokes_of
 from .metrics import CYCLES_SETTLED, METRICS, persistence, settled_time, steady_state
 from .duty import disc_duty
 from .store import FLAGS, Store, key, made_by
@@ -86,12 +88,14 @@ def simulate_point(system, point, master=MASTER, step=None, engine="cosimulation
         else:
             interval, persist, options, begin = step, 1.0, dict(stop_time=STATIC_TIME), {}
         given = {**point, **begin}
-        if engine == "reference":
-            frame = reference.solve(system, parameters=given, output_interval=interval, **options)
-        elif engine == "fmu":
-            frame = simulate_system_fmu(system, parameters=given, output_interval=interval, **options)
-        else:
-            frame = cosimulate(system, master=master, step=interval, parameters=given, replace=replace, **options)
+        with warnings.catch_warnings():  # the row's error says it, with its numbers
+            warnings.simplefilter("ignore", OutsideTravel)
+            if engine == "reference":
+                frame = reference.solve(system, parameters=given, output_interval=interval, **options)
+            elif engine == "fmu":
+                frame = simulate_system_fmu(system, parameters=given, output_interval=interval, **options)
+            else:
+                frame = cosimulate(system, master=master, step=interval, parameters=given, replace=replace, **options)
     except Exception as failure:  # whatever stopped this point, the others go on and it is kept as failed
         return failed_row(point, failure if isinstance(failure, (RuntimeError, FMICallException))
                           else f"{type(failure).__name__}: {failure}")
@@ -158,19 +162,6 @@ def failed(table):
     """Which rows of a sweep table are failed runs (their ``error`` is not empty; a CSV store
     reads the empty messages back as missing)."""
     return table["error"].astype("string").fillna("") != ""
-
-
-def strokes_of(system, parameters):
-    """The stack's compression when flat (I h), and the travel the tool allows: the stack's own
-    (SDS), or the LDS tool's 32 mm, which a stack of spring #1 (33 mm) reaches first."""
-    model = make(system, parameters)
-    if not hasattr(model, "stack"):
-        return math.inf, math.inf
-    if system == "CompliantLDS":
-        from ..physics.rig import LDS_STROKE_LIMIT
-
-        return model.stack.stroke, LDS_STROKE_LIMIT
-    return model.stack.stroke, model.stack.stroke
 
 
 def run(system, grid, *, base=None, master=MASTER, step=None, engine="cosimulation", start="periodic",

@@ -18,6 +18,7 @@ import numpy as np
 SETTLE = 2e-3  # what the transient may still change, relative to the amplitude
 CYCLES_SETTLED = 2  # ... for this many successive revolutions
 from ..master.energy import ENERGY_TOLERANCE, share_of  # per steady revolution here
+from ..travel import outside
 from .duty import DUTY
 
 METRICS = ("x_top_amplitude", "delta_stack_min", "delta_stack_max", "F_bit_min", "F_bit_mean", "F_bit_max",
@@ -132,8 +133,4 @@ def _problem(metrics, flat_at, travel):
     if metrics["energy_error"] > ENERGY_TOLERANCE:
         return (f"the coupling's energy residual is {metrics['energy_error']:.2g} of the energy it carried over a "
                 f"steady revolution (allowed {ENERGY_TOLERANCE:g}): the co-simulation is not accurate here")
-    if math.isfinite(flat_at) and (metrics["delta_stack_max"] > flat_at + travel or metrics["delta_stack_min"] < -travel):
-        return (f"the stack compression ranges over [{metrics['delta_stack_min'] * 1e3:.3g}, "
-                f"{metrics['delta_stack_max'] * 1e3:.3g}] mm: beyond its flat length ({flat_at * 1e3:.3g} mm) or "
-                f"separated by more than the tool's travel ({travel * 1e3:.3g} mm), which no tool allows")
-    return ""
+    return outside(metrics["delta_stack_min"], metrics["delta_stack_max"], flat_at, travel)

@@ -36,23 +36,11 @@ def _disc_from_args(args):
     return DiscSpring(*(length(d, args.units) for d in dimensions))
 
 
-def write_figure(number, out):
-    """The study's Figure ``number``: CSV and PNG in ``out``; returns their paths."""
-    from . import plots  # matplotlib, loaded only by a verb that draws
-    panels = spring_curves.figure(number)
-    table = spring_curves.panels_table(panels)
-    out.mkdir(parents=True, exist_ok=True)
-    csv = out / f"figure_{number}.csv"
-    table.to_csv(csv, index=False)
-    png = plots.spring_panels(table, out / f"figure_{number}.png", spring_curves.TITLES[number])
-    return csv, png
-
-
 def cmd_spring_curve(args):
     from . import plots  # matplotlib, loaded only by a verb that draws
     out = writable_folder(args.out)
     if args.figure is not None:
-        paths = write_figure(args.figure, out)
+        paths = spring_curves.write_figure(args.figure, out)
     else:
         disc = _disc_from_args(args)
         pairs = args.mu or [(0.0, 0.0)]
@@ -68,75 +56,13 @@ def cmd_spring_curve(args):
 
 
 def cmd_study(args):
-    """The main job: the spring curves, the Figure 33 sweep co-simulated, a sample of its points
-    validated against the reference ODE, and a summary, into one folder."""
-    from . import plots  # matplotlib, loaded only by a verb that draws
-    from . import sweep
-    from .master.algorithms import master_class
-    from .modes import modes
+    """The main job (:mod:`pvard_cosim.study`): every stage into one folder, one report."""
+    from . import study
 
-    default_step = master_class(sweep.MASTER).default_step
-    out = writable_folder(args.out)
-    lines = ["# pvard-cosim study report", "", "## Disc-spring curves (study Figures 20, 40-43)", ""]
-    for number in spring_curves.FIGURES:
-        csv, png = write_figure(number, out / "spring_curves")
-        lines.append(f"- Figure {number}: `{png.relative_to(out)}`, data `{csv.relative_to(out)}`")
-    base = STUDY_BASE
-    # the grid, and around each curve's natural frequency a quarter of its half-power bandwidth apart
-    grid = sweep.points_of("CompliantSDS", {"zeta": list(STUDY_ZETAS), "rpm": list(range(0, 601, args.rpm_step))}, base)
-    points = sweep.with_resonances("CompliantSDS", grid)
-    table = sweep.run_points("CompliantSDS", points, scheduler=args.scheduler, store=out / "figure33.csv")
-    png = plots.sweep_figure(table, out / "figure33.png", "Figure 33: damping ratio (I = 20, J = 1, no plates, a = 0.5 mm)", "zeta",
-                             system="CompliantSDS")
-    lowest = modes("CompliantSDS", base).iloc[0]
-    lines += ["", "## Figure 33: top-displacement amplitude against rotary speed", "",
-              "I = 20, J = 1, no plates (inferred: the study's 300 rpm resonance and flat stack above 1.4 mm), "
-              "a = 0.5 mm.", "",
-              f"`{png.relative_to(out)}`, data `figure33.csv` ({len(table)} points co-simulated: {sweep.MASTER} "
-              f"master, at most {default_step * 1e3:g} ms, {sweep.SAMPLES} samples per revolution or more; around "
-              "each natural frequency a quarter of its half-power bandwidth apart). "
-              f"Lowest natural frequency at static equilibrium: "
-              f"{lowest['rpm']:.0f} rpm (its damping ratio is zeta / 3: three rubbers in series).", "",
-              "| zeta | resonance [rpm] | peak amplitude [mm] | stack flat at [rpm] | folds: two stable orbits between [rpm] "
-              "| periodic | failed |",
-              "|---|---|---|---|---|---|---|"]
-    folds = {f["setting"]["zeta"]: sorted(fold["rpm"] for fold in f["folds"] if fold["kind"] == "fold")
-             for f in table.attrs.get("bistable", {}).values()}
-    for zeta, rows in table.groupby("zeta"):
-        peak = rows.loc[rows["x_top_amplitude"].idxmax()]
-        flat = rows.loc[rows["flat"].astype(bool), "rpm"]
-        flat = f"{flat.min():.1f} to {flat.max():.1f}" if len(flat) else "never"
-        failed = int(sweep.failed(rows).sum())
-        band = " and ".join(f"{r:.1f}" for r in folds.get(zeta, [])) or "none"
-        lines.append(f"| {zeta:g} | {peak['rpm']:.1f} | {peak['x_top_amplitude'] * 1e3:.2f} | {flat} | {band} | "
-                     f"{int(rows['converged'].sum())}/{len(rows)} | {failed} |")
-    lines += ["", "Where a curve folds, the run from the linearised start shows one of two stable orbits: the "
-              "figure draws the other (D) at every such speed (`bistable`, `other_amplitude` in figure33.csv); "
-              "`pvard-cosim response CompliantSDS --set plates=0 --set zeta=0.05` follows every orbit."]
-    curve = table[(table["zeta"] == 0.15) & (table["rpm"] > 0)]
-    speeds = curve["rpm"].to_numpy()
-    # the peak, and one speed each well below and well above it
-    sample = {float(curve.loc[curve["x_top_amplitude"].idxmax(), "rpm"])}
-    sample |= {float(speeds[abs(speeds - target).argmin()]) for target in (100.0, 450.0)}
-    checked = sweep.run("CompliantSDS", {"zeta": [0.15], "rpm": sorted(sample)},
-                        base=STUDY_BASE, engine="reference", progress=False)
-    lines += ["", "## Validation of a sample against the reference ODE", "",
-              "| zeta | rpm | co-simulated [mm] | reference [mm] | error |", "|---|---|---|---|---|"]
-    for _, ref in checked.iterrows():
-        cos = table[(table["zeta"] == 0.15) & (table["rpm"] == ref["rpm"])].iloc[0]
-        error = abs(cos["x_top_amplitude"] - ref["x_top_amplitude"]) / ref["x_top_amplitude"]
-        lines.append(f"| 0.15 | {ref['rpm']:.1f} | {cos['x_top_amplitude'] * 1e3:.3f} | "
-                     f"{ref['x_top_amplitude'] * 1e3:.3f} | {error:.2%} |")
-    summary = out / "summary.md"
-    summary.write_text("\n".join(lines) + "\n")
-    print(summary)
-
-
-STUDY_ZETAS = (0.05, 0.1, 0.15, 0.3, 0.5, 1.0)
-# The study names no plates for Figures 33-35; no plates is the count that matches both what it
-# reports of this stack: a resonance "at 300 rpm" (296) and a flat stack "at amplitudes greater
-# than 1.4 mm" (first at 1.7 mm on a 0.1 mm grid; with one plate at 1.3 mm, and 252 rpm). Inferred.
-STUDY_BASE = {"I": 20, "J": 1, "plates": 0, "amplitude": 0.5e-3}
+    command = f"pvard-cosim study --out {args.out} --rpm-step {args.rpm_step}" + (
+        f" --scheduler {args.scheduler}" if args.scheduler else "")
+    for path in study.run(writable_folder(args.out), args.rpm_step, args.scheduler, command):
+        print(path)
 
 
 def cmd_build(args):

@@ -139,3 +139,15 @@ def figure(number):
         return FIGURES[number]()
     except KeyError:
         raise ValueError(f"figure {number} is not one of the study's spring figures {sorted(FIGURES)}") from None
+
+
+def write_figure(number, out):
+    """The study's Figure ``number``: CSV and PNG in ``out``; returns their paths."""
+    from . import plots  # matplotlib, loaded only by a verb that draws
+    panels = figure(number)
+    table = panels_table(panels)
+    out.mkdir(parents=True, exist_ok=True)
+    csv = out / f"figure_{number}.csv"
+    table.to_csv(csv, index=False)
+    png = plots.spring_panels(table, out / f"figure_{number}.png", TITLES[number])
+    return csv, png

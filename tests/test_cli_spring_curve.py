@@ -3,8 +3,7 @@
 import pandas as pd
 import pytest
 
-from pvard_cosim.cli import STUDY_BASE, main
-from pvard_cosim.modes import modes
+from pvard_cosim.cli import main
 from pvard_cosim.physics import spring
 
 
@@ -34,32 +33,6 @@ def test_bad_dimensions_exit_with_the_message(tmp_path, capsys):
             "--out", str(tmp_path)]
     assert main(args) == 2
     assert "inner_diameter = 0.03 is outside the allowed range (0, 0.02)" in capsys.readouterr().err
-
-
-def test_study_writes_every_figure_and_a_summary(tmp_path):
-    # the main job on a coarse grid (0, 300, 600 rpm): each curve's resonance is still resolved,
-    # a quarter of its half-power bandwidth apart around its natural frequency
-    assert main(["study", "--out", str(tmp_path), "--rpm-step", "300"]) == 0
-    summary = (tmp_path / "summary.md").read_text()
-    for number in (20, 40, 41, 42, 43):
-        assert (tmp_path / "spring_curves" / f"figure_{number}.png").exists()
-        assert f"Figure {number}" in summary
-    assert (tmp_path / "figure33.png").exists()
-    table = pd.read_csv(tmp_path / "figure33.csv")
-    assert {0.0, 300.0, 600.0} <= set(table["rpm"])
-    for zeta, rows in table.groupby("zeta"):
-        mode = modes("CompliantSDS", {**STUDY_BASE, "zeta": zeta}).iloc[0]
-        band = 2 * mode["zeta"] * mode["rpm"]
-        extra = rows.loc[~rows["rpm"].isin([0.0, 300.0, 600.0]), "rpm"]
-        assert len(extra) and (abs(extra - mode["rpm"]) <= 3 * band + 1e-9).all()
-        peak = rows.loc[rows["x_top_amplitude"].idxmax(), "rpm"]
-        if rows["flat"].any():  # a flat stack is as stiff as the string: the resonance leans up
-            assert peak >= mode["rpm"]
-        elif rows["lift_off"].any():  # a stack that lifts off loses its stiffness: it leans down
-            assert peak <= mode["rpm"]
-        elif zeta <= 0.15:  # a resolved peak sits at the natural frequency, within a quarter bandwidth
-            assert peak == pytest.approx(mode["rpm"], abs=band / 4 + 1e-9)
-    assert "296 rpm" in summary and "## Validation of a sample against the reference ODE" in summary
 
 
 def test_an_operating_map_marks_the_flat_stack_at_resonance(tmp_path):

@@ -52,7 +52,7 @@ def test_the_readme_is_a_front_page_and_maps_every_docs_page():
     readme = (ROOT / "README.md").read_text()
     assert len(readme.encode()) <= 10_000  # issue 20: a front page, the rest in docs/
     linked = set(re.findall(r"\]\(docs/([^)#\s]+\.md)", readme))
-    pages = {p.name for p in (ROOT / "docs").glob("*.md")} - {"study_summary.md"}  # the main job's output
+    pages = {p.name for p in (ROOT / "docs").glob("*.md")}
     assert pages <= linked, sorted(pages - linked)
 
 

@@ -74,13 +74,14 @@ def test_the_api_page_has_the_signatures_the_code_has():
     assert all(f"`pvard_cosim.{name}`" in page for name in pvard_cosim.__all__ if callable(getattr(pvard_cosim, name)))
 
 
-def test_the_public_api_is_what_the_docs_say_and_loads_lazily():
+def test_the_public_api_is_what_the_docs_say_and_loads_lazily(tmp_path):
     code = ("import sys, pvard_cosim; heavy = {'fmpy', 'scipy', 'pandas', 'sympy', 'matplotlib'} & set(sys.modules); "
             "assert not heavy, heavy; assert callable(pvard_cosim.advise) and callable(pvard_cosim.sweep.run); "
             "assert callable(pvard_cosim.reference.solve) and callable(pvard_cosim.modes.modes); "
             "assert callable(pvard_cosim.advise), 'importing the advisor shadows the function'; "
             "import pvard_cosim.advisor; assert callable(pvard_cosim.advise)")
-    subprocess.run([sys.executable, "-c", code], check=True)
+    # run outside the checkout: there the source tree, without its compiled loop, would be imported
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path)
 
 
 def test_every_subpackage_is_installed():

@@ -482,6 +482,20 @@ def test_a_signalled_pool_sweep_stops_at_once_keeps_its_rows_and_leaves_no_folde
     assert len(pd.read_csv(tmp_path / "out" / "long.csv")) > 0 and unpacked(tmp) == []
 
 
+def test_ctrl_c_stops_a_map_whose_workers_are_deep_in_a_step(tmp_path):
+    # 8 s in, both workers run the map's resonant points at large amplitude, where an FMU's step
+    # returns to Python only every few seconds: the interpreter's exit waited for them (5.7 s)
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    run = started(tmp, "map", "CompliantSDS", "--set", "plates=0", "--points", "10", "--out", str(tmp_path / "out"))
+    time.sleep(8)
+    signalled = time.perf_counter()
+    os.killpg(run.pid, signal.SIGINT)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 130 and time.perf_counter() - signalled < 3, err
+    assert err.strip().splitlines()[-1].startswith("pvard-cosim map: interrupted after") and unpacked(tmp) == []
+
+
 def test_what_a_killed_sweep_left_is_removed_by_the_next_run(tmp_path):
     tmp = tmp_path / "tmp"
     tmp.mkdir()

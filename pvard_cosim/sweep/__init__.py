@@ -12,6 +12,7 @@ import os
 import sys
 import warnings
 from collections.abc import Iterable
+from contextlib import closing
 from pathlib import Path
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -232,14 +233,15 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
     bar = _progress(len(points), len(points) - len(todo), progress)
     try:
         calls = [(system, p, master, step, engine, start, replace) for p in todo]
-        for call, row in _execute(scheduler, simulate_point, calls):
-            if isinstance(row, BaseException):  # the worker itself died: not a result, so not stored
-                lost.append((call[1], row))
-                continue
-            if results:
-                results.add(row)
-            rows.append(row)
-            bar.update(1)
+        with closing(_execute(scheduler, simulate_point, calls)) as completed:
+            for call, row in completed:
+                if isinstance(row, BaseException):  # the worker itself died: not a result, so not stored
+                    lost.append((call[1], row))
+                    continue
+                if results:
+                    results.add(row)
+                rows.append(row)
+                bar.update(1)
     except KeyboardInterrupt:
         bar.close()
         kept = f"; the {len(rows)} finished are in {store} and a rerun resumes" if results else ""
@@ -277,7 +279,9 @@ def estimate(total, todo, engine, scheduler):
 
 def _execute(scheduler, function, calls):
     """``(call, function(*call))`` for every call, as they complete, on :class:`Workers` started
-    for them. A call whose worker died gives the exception instead of a result."""
+    for them. A call whose worker died gives the exception instead of a result. Consume it in
+    ``contextlib.closing``: a Ctrl-C that lands in the consumer's loop body leaves the generator
+    suspended, alive in the traceback, and its workers running until the interpreter's exit."""
     if not calls:
         return
     with Workers(scheduler) as workers:
@@ -295,9 +299,19 @@ class Workers:
     def __enter__(self):
         return self
 
-    def __exit__(self, *exception):
+    def __exit__(self, kind, *exception):
         if self.pool is not None:  # on Ctrl-C too: cancel what has not started, do not wait for a long point
+            workers = list(self.pool._processes.values())  # Python 3.14 has pool.terminate_workers()
             self.pool.shutdown(wait=False, cancel_futures=True)
+            if kind is not None:
+                # the workers ignore Ctrl-C (worker_start), and the interpreter's exit would wait for
+                # the points they run (seconds near a flat stack): end them now
+                for worker in workers:
+                    worker.terminate()
+                for worker in workers:
+                    worker.join(timeout=1.0)
+                    if worker.exitcode is None:  # the pool's own shutdown would spin on it forever
+                        worker.kill()
         if self.client is not None:
             self.client.close()
         if self.cluster is not None:
@@ -434,8 +448,11 @@ def worker_start():
 
     from ..master.instances import remove_unpacked
 
-    # the command turns SIGTERM into its Ctrl-C; a worker the pool terminates just ends (the
-    # parent removes what it unpacked, by its name)
+    # A Ctrl-C is the sweep's, which ends its workers with SIGTERM: a worker ignores the Ctrl-C
+    # (it would see it only when its FMU's step returns, and the command's handler it inherits
+    # would then ignore the SIGTERM too) and just ends on SIGTERM (the parent removes what it
+    # unpacked, by its name)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if sys.platform.startswith("linux"):
         import ctypes

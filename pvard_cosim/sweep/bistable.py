@@ -18,6 +18,7 @@ quasi-statically (below) or the tool isolates it (above), and keeps a single orb
 
 import json
 import math
+from contextlib import closing
 
 import pandas as pd
 
@@ -122,10 +123,11 @@ def judge(system, table, names=None, scheduler=None, store=None, progress=False)
 
         print(f"sweep: following {len(calls)} setting(s) in speed for coexisting orbits (continuation on the "
               "system FMU)", file=sys.stderr)
-    for call, result in _execute(scheduler, analyse, calls):
-        if isinstance(result, BaseException):
-            result = {"segments": [], "folds": [], "covered": [], "error": f"the worker died: {result}"}
-        curves.add(key(call[1]), {**result, "window": list(call[2])})
+    with closing(_execute(scheduler, analyse, calls)) as completed:
+        for call, result in completed:
+            if isinstance(result, BaseException):
+                result = {"segments": [], "folds": [], "covered": [], "error": f"the worker died: {result}"}
+            curves.add(key(call[1]), {**result, "window": list(call[2])})
     return mark(table, {**curves.results, **single}, settings)
 
 

@@ -237,7 +237,7 @@ def test_a_sweep_row_inside_a_folded_band_says_another_stable_orbit_coexists(tmp
     assert sorted(f["kind"] for f in followed["folds"]) == ["fold", "fold"]
     # resumed, the setting is not followed again: its orbits are kept beside the store
     assert store.with_name(store.name + ".orbits.json").exists()
-    monkeypatch.setattr(sweep, "_execute", lambda scheduler, function, calls: iter(()) if not calls else 1 / 0)
+    monkeypatch.setattr(sweep.Workers, "run", lambda self, function, calls: iter(()) if not calls else 1 / 0)
     again = sweep.run("CompliantSDS", {"rpm": [240.0, 266.0, 290.0]}, base=FIGURE_33_LIGHTEST, store=store,
                       progress=False)
     pd.testing.assert_series_equal(again["other_amplitude"], table["other_amplitude"])

@@ -12,7 +12,6 @@ import os
 import sys
 import warnings
 from collections.abc import Iterable
-from contextlib import closing
 from pathlib import Path
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -233,8 +232,8 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
     bar = _progress(len(points), len(points) - len(todo), progress)
     try:
         calls = [(system, p, master, step, engine, start, replace) for p in todo]
-        with closing(_execute(scheduler, simulate_point, calls)) as completed:
-            for call, row in completed:
+        with Workers(scheduler) as workers:  # a Ctrl-C anywhere in the loop ends them
+            for call, row in workers.run(simulate_point, calls):
                 if isinstance(row, BaseException):  # the worker itself died: not a result, so not stored
                     lost.append((call[1], row))
                     continue
@@ -277,21 +276,12 @@ def estimate(total, todo, engine, scheduler):
             f"({CORE_SECONDS[engine]:g} s of one core per point, measured: bench/bench_sweep.py)")
 
 
-def _execute(scheduler, function, calls):
-    """``(call, function(*call))`` for every call, as they complete, on :class:`Workers` started
-    for them. A call whose worker died gives the exception instead of a result. Consume it in
-    ``contextlib.closing``: a Ctrl-C that lands in the consumer's loop body leaves the generator
-    suspended, alive in the traceback, and its workers running until the interpreter's exit."""
-    if not calls:
-        return
-    with Workers(scheduler) as workers:
-        yield from workers.run(function, calls)
-
-
 class Workers:
     """Processes that run calls: a local process pool (``scheduler`` None), a Dask LocalCluster
     ("local") or the Dask scheduler at an address; started at the first call and kept for every
-    batch of a job (a worker pays its imports and unpacked FMUs once), stopped on leaving."""
+    batch of a job (a worker pays its imports and unpacked FMUs once), stopped on leaving. Enter it
+    around the loop that consumes :meth:`run`: a Ctrl-C anywhere in the loop then ends the workers
+    (a generator that held them would stay suspended in the traceback, its workers running)."""
 
     def __init__(self, scheduler):
         self.scheduler, self.pool, self.client, self.cluster = scheduler, None, None, None

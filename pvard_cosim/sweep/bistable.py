@@ -18,7 +18,6 @@ quasi-statically (below) or the tool isolates it (above), and keeps a single orb
 
 import json
 import math
-from contextlib import closing
 
 import pandas as pd
 
@@ -98,7 +97,7 @@ def judge(system, table, names=None, scheduler=None, store=None, progress=False)
     """``table`` (a sweep's rows) with ``bistable`` (True, False, or NA where the continuation
     failed) and ``other_amplitude``; ``attrs["bistable"]``: per setting followed, its folds.
     ``names``: the sweep's parameters (default: the table's columns that are the system's)."""
-    from . import _execute
+    from . import Workers
 
     if names is None:
         names = [c for c in table.columns if c in DEFAULTS[system]]
@@ -123,8 +122,8 @@ def judge(system, table, names=None, scheduler=None, store=None, progress=False)
 
         print(f"sweep: following {len(calls)} setting(s) in speed for coexisting orbits (continuation on the "
               "system FMU)", file=sys.stderr)
-    with closing(_execute(scheduler, analyse, calls)) as completed:
-        for call, result in completed:
+    with Workers(scheduler) as workers:
+        for call, result in workers.run(analyse, calls):
             if isinstance(result, BaseException):
                 result = {"segments": [], "folds": [], "covered": [], "error": f"the worker died: {result}"}
             curves.add(key(call[1]), {**result, "window": list(call[2])})

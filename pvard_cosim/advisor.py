@@ -52,6 +52,7 @@ import pandas as pd
 
 from . import sweep
 from .modes import modes
+from .progress import say
 from .parameters import check_grid, check_points, check_speed_range, check_value, check_values, shown
 from .orbits import frequency_response
 from .orbits.response import stable_amplitudes
@@ -238,11 +239,7 @@ def judge_robustness(system, table, names, fixed, hours, tolerances, scheduler, 
     best, judged = state["best"], state["judged"]
     order = order[state["next"]:]
     table.attrs["bound_reached"] = not order or table.at[order[0], "index"] <= best
-    if progress:
-        import sys
-
-        print(f"advise: {judged} candidates judged at the rig's tolerances; best worst-case index {best:.3g}",
-              file=sys.stderr)
+    say(progress, f"advise: {judged} candidates judged at the rig's tolerances; best worst-case index {best:.3g}")
     table.attrs["judged"] = judged
     ranking = table.assign(_rank=table["worst_index"].fillna(-1.0))
     return ranking.sort_values(["_rank", "index", "hours_to_failure"], ascending=False).drop(columns="_rank") \

@@ -59,9 +59,13 @@ def cmd_study(args):
     """The main job (:mod:`pvard_cosim.study`): every stage into one folder, one report."""
     from . import study
 
-    command = f"pvard-cosim study --out {args.out} --rpm-step {args.rpm_step}" + (
-        f" --scheduler {args.scheduler}" if args.scheduler else "")
-    for path in study.run(writable_folder(args.out), args.rpm_step, args.scheduler, command):
+    rpm_step = args.rpm_step or (study.QUICK_RPM_STEP if args.quick else study.RPM_STEP)
+    only = [name for name in args.only.split(",") if name] if args.only is not None else None
+    study.stages_of(only)  # a stage misnamed is refused before any work
+    command = " ".join(["pvard-cosim study --out", args.out, "--rpm-step", str(rpm_step)]
+                       + (["--only", args.only] if only else []) + (["--quick"] if args.quick else [])
+                       + (["--scheduler", args.scheduler] if args.scheduler else []))
+    for path in study.run(writable_folder(args.out), rpm_step, args.scheduler, only, args.quick, command):
         print(path)
 
 
@@ -268,39 +272,21 @@ def cmd_modes(args):
 
 
 def cmd_map(args):
-    """Operating map: where the stack goes flat, lifts off, exceeds the tool's stroke, or the bit
-    force goes negative, over a grid of two parameters. Against rpm, each row also gets a point
-    at its natural frequency: the resonance (a few rpm wide at zeta / 3) falls between grid points."""
+    """Operating map over a grid of two parameters (:func:`pvard_cosim.sweep.maps.operating_map`)."""
     from . import plots  # matplotlib, loaded only by a verb that draws
-    import numpy as np
-
-    from . import sweep
-    from .modes import modes
+    from .sweep.maps import operating_map
 
     if args.x == args.y:
         raise ValueError(f"--x and --y are both {args.x}: a map needs two parameters")
-    for axis, name, ends in (("x", args.x, args.x_range), ("y", args.y, args.y_range)):
-        for end in ends:  # the range's ends, named by their option (the grid between them is then valid)
-            try:
-                check_value(args.system, name, end)
-            except ValueError as error:
-                raise ValueError(f"--{axis}-range {ends[0]:g} {ends[1]:g}: {error}") from None
-    grid = {args.x: np.linspace(*args.x_range, args.points).tolist(), args.y: np.linspace(*args.y_range, args.points).tolist()}
-    base = dict(args.set or [])
-    points = sweep.points_of(args.system, grid, base)
-    ridge = []
-    if args.x == "rpm":
-        for value in grid[args.y]:
-            resonance = float(modes(args.system, {**base, args.y: value})["rpm"].iloc[0])
-            ridge.append((resonance, value))
-            if args.x_range[0] <= resonance <= args.x_range[1]:
-                points.append({**base, args.y: value, "rpm": resonance})
     out = writable_folder(args.out)
     name = "_".join(["map", args.system, args.x, args.y] + [f"{n}={v:g}" for n, v in args.set or []])
-    table = sweep.run_points(args.system, points, master=args.master, step=args.step, scheduler=args.scheduler,
-                             store=out / f"{name}.csv")
+    try:
+        table = operating_map(args.system, args.x, args.y, tuple(args.x_range), tuple(args.y_range), args.points,
+                              dict(args.set or []), args.master, args.step, args.scheduler, out / f"{name}.csv")
+    except ValueError as error:  # a range's end, named by its option
+        raise ValueError(str(error).replace("x range", "--x-range", 1).replace("y range", "--y-range", 1)) from None
     print(out / f"{name}.csv")
-    print(plots.operating_map(table, out / f"{name}.png", args.system, args.x, args.y, ridge))
+    print(plots.operating_map(table, out / f"{name}.png", args.system, args.x, args.y, table.attrs["ridge"]))
 
 
 def cmd_response(args):
@@ -522,13 +508,24 @@ def build_parser():
 
     study = verbs.add_parser("study", help="the main job: every report, into one folder")
     study.add_argument("--out", default="results", help="output folder (default results)")
-    study.add_argument("--rpm-step", type=_count, default=10, help="rotary-speed spacing of the sweep (default 10 rpm)")
+    study.add_argument("--rpm-step", type=_count, help="Figure 33's rotary-speed spacing (default 10 rpm; Figures "
+                       "34-36 twice it)")
+    study.add_argument("--only", metavar="STAGE,...", help="run these stages (the report shows every stage done in "
+                       "the folder): " + ", ".join(stage_names()))
+    study.add_argument("--quick", action="store_true", help="a few points per stage, to try the machinery (its "
+                       "numbers are not the study's; default rpm step 300)")
     study.add_argument("--scheduler", help="as for sweep (default: a local process pool)")
     study.set_defaults(run=cmd_study)
     return parser
 
 
 MADE = []  # folders this command made: removed again, if still empty, when it ends in a user error
+
+
+def stage_names():
+    from .study import NAMES
+
+    return NAMES
 
 
 def writable_folder(path):

@@ -178,25 +178,14 @@ def operating_map(table, path, system, x, y, ridge=None):
     tool's travel, bit bounce (negative bit force), stack lift-off, a limited fatigue life (below
     the standard's 2e6-cycle long-life line), or none of these. ``ridge``: (x, y) pairs of the
     natural frequency, drawn as a line."""
-    import numpy as np
+    from .sweep.maps import OUTCOMES, outcomes
 
-    from .sweep import failed
-
-    # the SDS tool's travel is its stack's stroke: beyond it the stack is flat; the LDS tool's
-    # 32 mm is shorter than a stack of spring #1 (33 mm), which runs out of travel first
-    classes = [("failed run", lambda r: r["failed"]),
-               ("bistable (two stable orbits)", lambda r: "bistable" in r and _known_true(r["bistable"])),
-               ("stack flat", lambda r: bool(r["flat"])),
-               ("over stroke", lambda r: r["stroke_used"] > 1), ("bit bounce", lambda r: r["F_bit_min"] < 0),
-               ("stack lift-off", lambda r: bool(r["lift_off"])),
-               ("fatigue-limited", lambda r: "long_life" in r and not bool(r["long_life"]) and r["stress_range"] > 0),
-               ("safe", lambda r: True)]
-    colours = ["tab:gray", "black", "tab:orange", "tab:red", "tab:purple", "tab:blue", "tab:brown", "tab:green"]
-    table = table.assign(failed=failed(table))
-    labels = np.array([next(k for k, (_, test) in enumerate(classes) if test(row)) for _, row in table.iterrows()])
+    colours = ["tab:gray", "black", "tab:olive", "tab:orange", "tab:red", "tab:purple", "tab:blue", "tab:brown",
+               "tab:green"]
+    labels = outcomes(table)
     fig, ax = plt.subplots(figsize=(7, 5))
-    for k, ((name, _), colour) in enumerate(zip(classes, colours)):
-        chosen = table[labels == k]
+    for name, colour in zip(OUTCOMES, colours):
+        chosen = table[labels == name]
         if len(chosen):
             ax.scatter(chosen[x], chosen[y], c=colour, s=60, marker="s", label=name)
     if ridge:
@@ -206,11 +195,6 @@ def operating_map(table, path, system, x, y, ridge=None):
     ax.set_title(f"{system}: operating map")
     ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.0, 1.0))
     return _save(fig, path)
-
-
-def _known_true(value):
-    """True for a flag that is set; False for unset or unknown (NA: the judgement failed)."""
-    return not pd.isna(value) and bool(value)
 
 
 def advice_figure(table, path, names, title, top=5):

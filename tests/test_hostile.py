@@ -199,6 +199,8 @@ def test_the_lds_advisor_checks_its_settings_too():
      r"--y-range -0.001 0.001: amplitude = -0.001 is outside the allowed range \[0, inf\)"),
     (["study", "--rpm-step", "0"], r"argument --rpm-step: '0' must be a whole number >= 1"),
     (["study", "--rpm-step", "-10"], r"argument --rpm-step: '-10' must be a whole number >= 1"),
+    (["study", "--only", "figure33,figure99"], r"only = figure99: the stages are spring-curves, figure33, .*, advice"),
+    (["study", "--only", ""], r"only = nothing: the stages are spring-curves"),
 ], ids=lambda v: " ".join(v)[:40] if isinstance(v, list) else None)
 def test_a_bad_argument_is_one_line_and_exit_code_2(tmp_path, capsys, argv, message):
     out = tmp_path / "out"

@@ -1,7 +1,8 @@
-"""The main job on a quick grid (0, 300, 600 rpm and the resonances): every figure and table it
-writes, and its report checked as a person sees it, in headless Chromium (Debian's ``chromium``,
-which .ci/run installs): every image loaded and the one the run wrote, every link resolves, no
-console message; a screenshot is kept beside the report."""
+"""The main job as a quick study (a few points per stage: 0, 300, 600 rpm and the resonances):
+every stage's figures and tables, its report checked as a person sees it, in headless Chromium
+(Debian's ``chromium``, which .ci/run installs): every image loaded and the one the run wrote,
+every link resolves, no console message; a screenshot is kept beside the report. Then the
+stages' resumption and ``--only``."""
 
 import html
 import json
@@ -16,7 +17,10 @@ import pytest
 
 from pvard_cosim.cli import main
 from pvard_cosim.modes import modes
-from pvard_cosim.study import BASE
+from pvard_cosim.readings import reading_factor
+from pvard_cosim.reference.systems import make
+from pvard_cosim.study import NAMES
+from pvard_cosim.study.choices import BASE, PLATES, READING
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 # .ci/run installs Chromium and sets this: there a missing browser fails the test, not skips it
@@ -26,8 +30,67 @@ REQUIRED = os.environ.get("PVARD_REQUIRE_BROWSER") == "1"
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     out = tmp_path_factory.mktemp("study")
-    assert main(["study", "--out", str(out), "--rpm-step", "300"]) == 0
+    assert main(["study", "--out", str(out), "--quick"]) == 0
     return out
+
+
+def stage_rows(summary):
+    """{stage: (time, computed)} from the report's table of stages."""
+    return {m.group(1): (m.group(2), m.group(3)) for m in
+            re.finditer(r"^\| ([a-z0-9-]+) \| [^|]+ \| ([\d-]+) \| ([a-z ]+) \|$", summary, re.M)}
+
+
+def test_the_study_runs_every_stage_into_one_report(study):
+    summary = (study / "summary.md").read_text()
+    rows = stage_rows(summary)
+    assert list(rows) == NAMES and all(computed == "this run" for _, computed in rows.values())
+    for number in (33, 34, 35, 36):
+        assert (study / f"figure{number}.png").exists() and f"## Figure {number}:" in summary
+    assert (study / "rigid_vs_compliant.png").exists()
+    assert len(list((study / "maps").glob("map_CompliantSDS_*.png"))) == 1
+    assert len(list((study / "maps").glob("map_CompliantLDS_*.png"))) == 4  # springs #1-#4
+    for system in ("CompliantSDS", "CompliantLDS"):
+        assert (study / f"advice_{system}.png").exists() and not pd.read_csv(study / f"advice_{system}.csv").empty
+    assert "Not run in this folder" not in summary
+
+
+def test_the_rigid_string_resonates_far_above_the_tool_at_the_same_plates(study):
+    rigid = pd.read_csv(study / "rigid_vs_compliant_RigidSDS.csv")
+    tool = pd.read_csv(study / "rigid_vs_compliant_CompliantSDS.csv")
+    assert set(rigid["plates"]) == set(tool["plates"]) == {PLATES}
+    for table, system in ((rigid, "RigidSDS"), (tool, "CompliantSDS")):
+        peak = table.loc[table["x_top_amplitude"].idxmax(), "rpm"]
+        natural = modes(system, {"plates": PLATES}).iloc[0]
+        assert peak == pytest.approx(natural["rpm"], rel=4 * natural["zeta"])  # resolved: points around it
+    assert rigid.loc[rigid["x_top_amplitude"].idxmax(), "rpm"] > 10 * tool.loc[tool["x_top_amplitude"].idxmax(), "rpm"]
+
+
+def test_the_readings_stage_tries_both_readings_at_each_plates_and_ranks_them(study):
+    frame = pd.read_csv(study / "readings.csv")
+    assert set(zip(frame["reading"], frame["plates"])) == {(r, p) for r in ("stack", "string") for p in (0, 4)}
+    ranks = list(zip(-frame["reproduced"], frame["miss"]))
+    assert ranks == sorted(ranks)  # by the claims reproduced, then the mean miss
+    # the plates, not the reading, move the resonances and the rigid string
+    for column in ("figure35_rpm", "rigid_omega"):
+        for plates, rows in frame.groupby("plates"):
+            assert rows[column].nunique() == 1
+    flat = frame.set_index(["reading", "plates"])["flat_from"]
+    for plates in (0, 4):  # more damping (the string reading's larger ratio) needs a larger rock to flatten
+        assert flat["string", plates] >= flat["stack", plates]
+    for reading in ("stack", "string"):  # more static load leaves less of the stroke: flat sooner
+        assert flat[reading, 4] <= flat[reading, 0]
+    assert "Ranked by the claims reproduced" in (study / "summary.md").read_text()
+
+
+@pytest.mark.parametrize("plates", [0, 4])
+def test_the_string_reading_of_eq_xii_is_the_stack_reading_with_the_moving_mass(plates):
+    # the stack is ~1800 times softer than the string and the formation: the series stiffness is
+    # the stack's within 0.1 %, so sqrt(k m) grows by sqrt(all the moving mass / the top mass)
+    values = {"I": 20, "J": 1, "plates": plates, "zeta": 0.15}
+    model = make("CompliantSDS", values)
+    moving = model.m_top + model.m_lower + model.m_bit
+    assert reading_factor("CompliantSDS", values, "string") == pytest.approx((moving / model.m_top) ** 0.5, rel=1e-3)
+    assert reading_factor("CompliantSDS", values, "stack") == 1.0
 
 
 def test_study_writes_every_figure_and_a_summary(study):
@@ -52,7 +115,7 @@ def test_study_writes_every_figure_and_a_summary(study):
             assert peak <= mode["rpm"]
         elif zeta <= 0.15:  # a resolved peak sits at the natural frequency, within a quarter bandwidth
             assert peak == pytest.approx(mode["rpm"], abs=band / 4 + 1e-9)
-    assert "296 rpm" in summary and "## Validation against the reference ODE" in summary
+    assert "296" in summary and "## Validation against the reference ODE" in summary
 
 
 def test_the_report_checks_the_studys_claims_and_validates_within_the_stated_error(study):
@@ -61,6 +124,8 @@ def test_the_report_checks_the_studys_claims_and_validates_within_the_stated_err
     for claim in ("resonance falls with I", "resonance rises with J", "resonance falls with weight on bit",
                   "damping lowers the resonant peak"):
         assert re.search(re.escape(claim) + r" \|[^\n]*\| reproduced", claims), claim
+    # the quick study's amplitudes are 0.5 mm apart: too coarse to tell 1.4 from 1.45 mm
+    assert re.search(r"the springs go flat[^\n]*\| (reproduced|disputed): not flat at 1\.4 mm", claims)
     assert re.search(r"stack friction[^\n]*\| disputed", claims)
     errors = re.findall(r"\| 0\.15 \| [\d.]+ \| [\d.]+ \| [\d.]+ \| ([\d.]+)% \|", summary)
     # the sweep's points against the reference: the validation's 1 % accuracy (validation.ACCURATE / 10)
@@ -128,3 +193,20 @@ def test_the_report_renders_in_a_real_browser(study, tmp_path):
     assert not console, console
     shot = chromium(f"--screenshot={study / 'screenshot.png'}", "--window-size=1280,3200", report.as_uri())
     assert shot.returncode == 0 and png_size(study / "screenshot.png") == (1280, 3200), shot.stderr[-2000:]
+
+
+def test_a_stopped_study_resumes_and_only_runs_what_is_asked(study):
+    # run last: it rewrites the report. A stage whose part is saved is not run again ...
+    assert main(["study", "--out", str(study), "--quick", "--only", "figure34"]) == 0
+    rows = stage_rows((study / "summary.md").read_text())
+    assert rows["figure34"][1] == "an earlier run" and rows["maps"][1] == "an earlier run"
+    # ... and one stopped before its part was saved resumes from its stores: no point runs again
+    stored = len(pd.read_csv(study / "figure34.csv"))
+    (study / "stages" / "figure34.json").unlink()
+    (study / "stages" / "advice.json").unlink()
+    assert main(["study", "--out", str(study), "--quick", "--only", "figure34"]) == 0
+    summary = (study / "summary.md").read_text()
+    rows = stage_rows(summary)
+    assert rows["figure34"][1] == "this run" and rows["advice"] == ("-", "not run")
+    assert len(pd.read_csv(study / "figure34.csv")) == stored
+    assert f"`pvard-cosim study --out {study} --only advice` runs it" in summary

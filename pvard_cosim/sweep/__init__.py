@@ -25,6 +25,7 @@ from ..master.algorithms import DEFAULT as MASTER
 from ..master.excitation import SAMPLES, sampling_step
 from ..modes import modes, periodic_start
 from ..interrupted import Interrupted
+from ..progress import bar as progress_bar
 from ..parameters import MAX_ROWS, check_grid, check_points, check_system, check_time, shown
 from ..reference.systems import DEFAULTS, make, start_names
 from ..travel import OutsideTravel, strokes_of
@@ -171,7 +172,9 @@ def run(system, grid, *, base=None, master=MASTER, step=None, engine="cosimulati
     FMUs, by ``master`` at ``step``: defaults that meet the validation targets), "fmu" (the
     system FMU) or "reference" (the reference ODE); ``start``: "periodic" or "rest". With
     ``bistable`` (the default) each row also says whether another stable orbit coexists at its
-    point, and that orbit's amplitude (:mod:`.bistable`). ``replace``: user FMUs in place of
+    point, and that orbit's amplitude (:mod:`.bistable`); ``bistable="screen"`` only screens: a
+    row whose setting may fold gets an unknown ``bistable`` (NA), without the continuation that
+    would tell. ``replace``: user FMUs in place of
     components, as :func:`~pvard_cosim.master.cosimulate` takes them (co-simulated only, without
     the bistable judgement, which follows the system FMU; a store holds one replacement's rows:
     name it for it, as the command line does)."""
@@ -229,7 +232,7 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
     if progress and len(todo) >= LARGE:
         print(estimate(len(points), len(todo), engine, scheduler), file=sys.stderr)
     rows, lost = [], []
-    bar = _progress(len(points), len(points) - len(todo), progress)
+    bar = progress_bar(len(points), len(points) - len(todo), progress)
     try:
         calls = [(system, p, master, step, engine, start, replace) for p in todo]
         with Workers(scheduler) as workers:  # a Ctrl-C anywhere in the loop ends them
@@ -257,7 +260,8 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
     if bistable and not table.empty:
         from .bistable import judge
 
-        table = judge(system, table, names, scheduler, Path(store) if store else None, progress)
+        table = judge(system, table, names, scheduler, Path(store) if store else None, progress,
+                      follow=bistable != "screen")
         if results:
             results.judged(table)
     return table
@@ -450,8 +454,3 @@ def worker_start():
         ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
     multiprocessing.util.Finalize(None, remove_unpacked, exitpriority=10)
 
-
-def _progress(total, initial, enabled):
-    from tqdm import tqdm
-
-    return tqdm(total=total, initial=initial, disable=not enabled, unit="point", desc="sweep")

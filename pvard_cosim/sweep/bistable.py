@@ -24,13 +24,15 @@ import pandas as pd
 from ..orbits.response import stable_amplitudes
 
 from ..modes import linear_response, modes
+from ..progress import bar, say
 from ..reference.systems import DEFAULTS, make
 from .store import key
 
 WINDOW = (0.6, 1.6)  # of the natural frequency: the continuation's speeds
 REACH = 0.8          # the linear response's swing, of the way to a kink, that may fold
 DIFFERENT = 0.1      # a row whose amplitude is this far from every stable orbit found is a third
-MAX_ORBITS = 150     # per continuation: a branch that needs more (tori, period doublings) is left there
+MAX_ORBITS = 150
+NOT_FOLLOWED = "may fold: not followed (screened only)"     # per continuation: a branch that needs more (tori, period doublings) is left there
 
 
 def settings_of(table, names):
@@ -93,10 +95,11 @@ def analyse(system, setting, window):
             "error": ""}
 
 
-def judge(system, table, names=None, scheduler=None, store=None, progress=False):
+def judge(system, table, names=None, scheduler=None, store=None, progress=False, follow=True):
     """``table`` (a sweep's rows) with ``bistable`` (True, False, or NA where the continuation
     failed) and ``other_amplitude``; ``attrs["bistable"]``: per setting followed, its folds.
-    ``names``: the sweep's parameters (default: the table's columns that are the system's)."""
+    ``names``: the sweep's parameters (default: the table's columns that are the system's).
+    ``follow=False``: a setting that may fold is not followed, its rows' ``bistable`` is NA."""
     from . import Workers
 
     if names is None:
@@ -114,19 +117,22 @@ def judge(system, table, names=None, scheduler=None, store=None, progress=False)
         window = window_of(system, setting, rows) if may_fold(system, setting, rows) else None
         if window is None:
             single[token] = {"segments": [], "folds": [], "error": "", "followed": False}
+        elif not follow and not known:
+            single[token] = {"segments": [], "folds": [], "error": NOT_FOLLOWED, "followed": False}
         elif not (known and "covered" in known and not known.get("error")
                   and known["window"][0] <= window[0] and window[1] <= known["window"][1]):
             calls.append((system, setting, window))
-    if calls and progress:
-        import sys
-
-        print(f"sweep: following {len(calls)} setting(s) in speed for coexisting orbits (continuation on the "
-              "system FMU)", file=sys.stderr)
+    if calls:
+        say(progress, f"sweep: following {len(calls)} setting(s) in speed for coexisting orbits (continuation on the "
+                      "system FMU)")
+    followed = bar(len(calls), 0, progress if calls else False, "orbits", unit="curve")
     with Workers(scheduler) as workers:
         for call, result in workers.run(analyse, calls):
             if isinstance(result, BaseException):
                 result = {"segments": [], "folds": [], "covered": [], "error": f"the worker died: {result}"}
             curves.add(key(call[1]), {**result, "window": list(call[2])})
+            followed.update(1)
+    followed.close()
     return mark(table, {**curves.results, **single}, settings)
 
 

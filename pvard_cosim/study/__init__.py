@@ -1,0 +1,141 @@
+"""The main job: the whole study, stage by stage, into one folder with one report (``index.html``,
+and ``summary.md`` for terminals).
+
+Each stage writes its data (CSV stores that resume point by point) and its part of the report
+(``stages/<name>.json``, with the time it took). A stage whose part is there is not run again,
+so a study stopped by Ctrl-C continues where it stopped; ``only`` runs a subset and the report
+shows every stage done in the folder, and says how to run the ones that are not."""
+
+import datetime
+import importlib
+import json
+import os
+import platform
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from .. import __version__
+from ..report import Report
+from .context import Context
+
+
+@dataclass(frozen=True)
+class Stage:
+    name: str      # for --only
+    title: str     # the report's heading
+    module: str    # the function that runs it, (Context, Report) -> None, adding its blocks: imported when
+    function: str  # it runs, so that the command line lists the stages without loading the models
+
+    def run(self, context, report):
+        getattr(importlib.import_module(f"{__name__}.{self.module}"), self.function)(context, report)
+
+
+STAGES = (
+    Stage("spring-curves", "Disc-spring curves", "figures", "spring_curves_stage"),
+    Stage("figure33", "Figure 33: damping ratio", "figures", "figure33"),
+    Stage("figure34", "Figure 34: excitation amplitude", "figures", "figure34"),
+    Stage("figure35", "Figure 35: spring stacking", "figures", "figure35"),
+    Stage("figure36", "Figure 36: weight on bit", "figures", "figure36"),
+    Stage("rigid", "Rigid against compliant string", "figures", "rigid_vs_compliant"),
+    Stage("responses", "Where a curve folds: every stable orbit", "figures", "responses"),
+    Stage("validation", "Validation against the reference ODE", "figures", "validation"),
+    Stage("readings", "The study's open choices: eq. xii x plates", "choices", "readings"),
+    Stage("maps", "Operating maps: SDS and LDS", "tools", "maps"),
+    Stage("advice", "Advice: the tool settings to use", "tools", "advice"),
+)
+NAMES = [stage.name for stage in STAGES]
+RPM_STEP, QUICK_RPM_STEP = 10, 300
+
+
+def stages_of(only):
+    """The stages named in ``only`` (names, or None for all), in the study's order."""
+    if only is None:
+        return list(STAGES)
+    unknown = sorted(set(only) - set(NAMES))
+    if unknown or not only:
+        raise ValueError(f"only = {', '.join(unknown) or 'nothing'}: the stages are {', '.join(NAMES)}")
+    return [stage for stage in STAGES if stage.name in only]
+
+
+def run(out, rpm_step=RPM_STEP, scheduler=None, only=None, quick=False, command=None, progress=True):
+    """The study into the folder ``out`` (``only``: a list of stage names); returns the paths of
+    summary.md and index.html. ``quick``: a few points per stage, to try the machinery (its
+    numbers are not the study's). ``command``: how it was started, for the report."""
+    chosen = stages_of(only)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    settings = {"version": __version__, "rpm_step": rpm_step, "quick": quick}
+    done = {}
+    for k, stage in enumerate(STAGES, 1):
+        saved = _load(out, stage, settings)
+        if stage in chosen and saved is None:
+            label = f"stage {k} of {len(STAGES)}: {stage.name}" if progress else False
+            if progress:
+                print(f"{label}: {stage.title}", file=sys.stderr)
+            part = Report(stage.title)
+            started = time.perf_counter()
+            stage.run(Context(out, scheduler, rpm_step, quick, label), part)
+            saved = {"settings": settings, "seconds": time.perf_counter() - started, "blocks": part.blocks,
+                     "when": "this run"}
+            _save(out, stage, saved)
+        done[stage.name] = saved
+    report = Report("pvard-cosim study report")
+    _what_was_run(report, out, rpm_step, scheduler, quick, command, done)
+    for stage in STAGES:
+        report.heading(stage.title)
+        if done[stage.name] is None:
+            report.text(f"Not run in this folder: `pvard-cosim study --out {out} --only {stage.name}` runs it.")
+        else:
+            report.blocks += [tuple(block) for block in done[stage.name]["blocks"]]
+    from . import choices
+
+    report.heading("Against the study")
+    choices.claims(Context(out, scheduler, rpm_step, quick, False), report)
+    report.heading("Data")
+    report.files(sorted(p.relative_to(out) for p in out.rglob("*.csv")))
+    return report.write(out)
+
+
+def _what_was_run(report, out, rpm_step, scheduler, quick, command, done):
+    report.heading("What was run")
+    report.table(["", "this run"], [
+        ["package", f"pvard-cosim {__version__}"],
+        ["date", datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")],
+        ["machine", f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
+                    f"Python {platform.python_version()}"],
+        ["command", f"`{command or f'pvard_cosim.study.run({str(out)!r}, rpm_step={rpm_step})'}`"],
+        ["engine", f"Dask scheduler {scheduler}" if scheduler else "a local process pool, one worker per core"],
+        ["grids", "quick: a few points per stage, to try the machinery; its numbers are not the study's" if quick
+         else f"Figure 33 every {rpm_step} rpm, Figures 34-36 every {2 * rpm_step} rpm, plus the resonances"],
+    ])
+    from .choices import INFERRED
+
+    report.text(f"Operating point: {INFERRED}")
+    report.table(["stage", "what", "time [s]", "computed"], [
+        [stage.name, stage.title, f"{done[stage.name]['seconds']:.0f}" if done[stage.name] else "-",
+         done[stage.name]["when"] if done[stage.name] else "not run"] for stage in STAGES])
+
+
+def _path(out, stage):
+    return out / "stages" / f"{stage.name}.json"
+
+
+def _load(out, stage, settings):
+    """The stage's saved part, if it was made with these settings."""
+    try:
+        saved = json.loads(_path(out, stage).read_text())
+    except (OSError, ValueError):
+        return None
+    if saved.get("settings") != settings:
+        return None
+    return {**saved, "when": "an earlier run"}
+
+
+def _save(out, stage, saved):
+    path = _path(out, stage)
+    path.parent.mkdir(exist_ok=True)
+    temporary = path.with_name(path.name + ".tmp")  # a kill leaves the old part or the new
+    temporary.write_text(json.dumps({k: v for k, v in saved.items() if k != "when"}))
+    temporary.replace(path)

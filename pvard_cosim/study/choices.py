@@ -1,0 +1,251 @@
+"""What the study leaves open, tried side by side, and its claims checked against our numbers.
+
+The study names no plates for Figures 33-35 and reads eq. xii's "equivalent stiffness and mass"
+one of two ways (:mod:`pvard_cosim.readings`). The ``readings`` stage runs each reading x plates
+0-4 against the study's claims that depend on them; the operating point is the one that
+reproduces the most (inferred, and said so in the report)."""
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from ..readings import READINGS, equivalent_zeta
+
+PLATES = 0  # inferred: the readings stage shows it reproduces the most of the study's claims
+READING = "stack"
+BASE = {"I": 20, "J": 1, "plates": PLATES, "amplitude": 0.5e-3}
+INFERRED = (f"I = 20, J = 1, {PLATES} plates, eq. xii read with the stack's tangent stiffness and the top mass, rock "
+            "amplitude 0.5 mm: inferred. The study does not say how many plates load the stack of Figures 33-35 nor "
+            "which stiffness and mass its eq. xii means; of the readings x plates 0-4 (the readings stage below) this "
+            "is the one that reproduces the most of its claims. The rigid string is compared at the same plates.")
+SYSTEM = "CompliantSDS"
+STUDY_RPM = 300.0  # "can resonate successfully at 300 rpm" (Figures 35 and 36)
+NEAR = 0.05        # a resonance within 5 % of the study's speed reproduces it
+STUDY_FLAT = 1.4e-3  # m: "at amplitudes greater than 1.4 mm, the Belleville springs become flat"
+RIGID_STUDY = 900.0  # rad/s: the rigid string resonates "at the range of 900 rad/sec or 9000 rpm"
+CLOSE = 0.10       # a flat amplitude or a rigid resonance within 10 % of the study's reproduces it
+PLATES_TRIED = (0, 1, 2, 3, 4)
+FIGURE_35 = [(i, j) for i in (15, 20, 25) for j in (1, 2)]
+FIGURE_36 = (0, 2, 4, 6)
+AMPLITUDE_STEP = 0.05e-3  # the flat amplitude's resolution (the study quotes 1.4 mm)
+AMPLITUDES = (0.5e-3, 2.5e-3)  # searched between
+# of the natural frequency: the speeds where the stack goes flat first. Near the threshold it lifts
+# off too, which leans the peak down, and goes flat, which leans it up: at 0-4 plates the first flat
+# speed lay between 0.977 and 1.019 of it (measured over 0.90-1.02, which cut the 1.019 off)
+WINDOW = (0.96, 1.04)
+SPEED_STEP = 2.0       # rpm
+QUICK_SPEED_STEP = 30.0
+
+
+def natural(system, values):
+    from ..modes import modes
+
+    return modes(system, values).iloc[0]
+
+
+def _near(value, target, tolerance):
+    return abs(value / target - 1) <= tolerance
+
+
+def readings(context, report):
+    """Each reading x plates against the claims that depend on them, with the numbers."""
+    plates_tried = (0, 4) if context.quick else PLATES_TRIED
+    flat = flat_amplitudes(context, plates_tried)
+    rows, table = [], []
+    for reading in READINGS:
+        for plates in plates_tried:
+            figure35 = {(i, j): float(natural(SYSTEM, {"I": i, "J": j, "plates": plates})["rpm"]) for i, j in FIGURE_35}
+            best35 = min(figure35, key=lambda c: abs(figure35[c] - STUDY_RPM))
+            figure36 = {p: float(natural(SYSTEM, {"I": 25, "J": 2, "plates": p})["rpm"]) for p in FIGURE_36}
+            best36 = min(figure36, key=lambda p: abs(figure36[p] - STUDY_RPM))
+            rigid = float(natural("RigidSDS", {"plates": plates})["omega"])
+            by_i = [figure35[(i, 1)] for i in (15, 20, 25)]
+            trends = by_i[0] > by_i[1] > by_i[2] and figure35[(20, 2)] > figure35[(20, 1)]
+            found = flat[(reading, plates)]
+            flat_from = math.nan if found["high"] is None else found["high"]
+            checks = {"figure35": _near(figure35[best35], STUDY_RPM, NEAR),
+                      "figure36": _near(figure36[best36], STUDY_RPM, NEAR), "flat": flat_above(found),
+                      "rigid": _near(rigid, RIGID_STUDY, CLOSE), "trends": trends}
+            # how far the numbers lie from the study's, for a tie: the mean relative miss
+            misses = [figure35[best35] / STUDY_RPM, figure36[best36] / STUDY_RPM, flat_from / STUDY_FLAT,
+                      rigid / RIGID_STUDY]
+            table.append({"reading": reading, "plates": plates, **checks, "reproduced": sum(checks.values()),
+                          "miss": float(np.mean([abs(m - 1) if math.isfinite(m) else 1.0 for m in misses])),
+                          "figure35_rpm": figure35[best35], "figure36_rpm": figure36[best36], "rigid_omega": rigid,
+                          "flat_from": flat_from, "not_flat_at": math.nan if found["low"] is None else found["low"],
+                          "zeta_equivalent": found["zeta"]})
+            mark = {True: "yes", False: "no"}
+            rows.append([reading, str(plates), f"{found['zeta']:.4f}",
+                         f"{mark[checks['figure35']]}: I = {best35[0]}, J = {best35[1]} at {figure35[best35]:.0f} rpm",
+                         f"{mark[checks['figure36']]}: {best36} plates at {figure36[best36]:.0f} rpm",
+                         f"{mark[checks['flat']]}: {_flat_text(found)}", f"{mark[checks['rigid']]}: {rigid:.0f} rad/s",
+                         mark[trends], f"{sum(checks.values())} of {len(checks)}", f"{table[-1]['miss']:.1%}"])
+    frame = pd.DataFrame(table).sort_values(["reproduced", "miss"], ascending=[False, True], kind="stable")
+    frame.to_csv(context.out / "readings.csv", index=False)
+    best = frame.iloc[0]
+    report.text("eq. xii, b = 2 zeta sqrt(k m), \"where k and m are equivalent stiffness and mass of the drill string "
+                "model\" (the study, 4.2.3): read as the stack's tangent stiffness and the top mass (`stack`, the "
+                "FMUs' law), or as the whole model reduced to one degree of freedom, its springs in series and all its "
+                "moving masses (`string`; run as the first at the ratio that gives the same rubber coefficient, "
+                "column zeta'). Each against the claims that depend on the reading or the plates: a resonance within "
+                f"5 % of 300 rpm among Figure 35's stacks and Figure 36's plates, the stack not flat at 1.4 mm and "
+                f"flat from within 10 % above it (I = 20, J = 1, zeta = 0.15, co-simulated from the linearised start at speeds "
+                f"{WINDOW[0]:g}-{WINDOW[1]:g} of the natural frequency {SPEED_STEP:g} rpm apart, amplitudes "
+                f"{AMPLITUDE_STEP * 1e3:g} mm apart), the rigid string within 10 % of 900 rad/s, and the trends with "
+                "I and J.")
+    report.table(["reading", "plates", "zeta'", "300 rpm in Figure 35", "300 rpm in Figure 36", "flat above 1.4 mm",
+                  "rigid near 900 rad/s", "trends", "reproduced", "mean miss"], rows)
+    tied = frame[frame["reproduced"] == best["reproduced"]]
+    others = [f"{r} at {p} plates" for r, p in zip(tied["reading"], tied["plates"])][1:]
+    chosen = (best["reading"], int(best["plates"])) == (READING, PLATES)
+    report.text(f"Ranked by the claims reproduced, then by the mean relative miss of the four numbers (the nearest "
+                f"resonances to 300 rpm in Figures 35 and 36, the flat amplitude against 1.4 mm, the rigid string "
+                f"against 900 rad/s): first {best['reading']} at {int(best['plates'])} plates, "
+                f"{int(best['reproduced'])} claims" + (f" (tied on claims with {', '.join(others)}; "
+                                                       f"{best['miss']:.1%} mean miss)" if others else "")
+                + (f". The operating point used throughout ({READING}, {PLATES} plates) is that one." if chosen else
+                   f". The operating point used throughout is {READING} at {PLATES} plates: NOT the first; the "
+                   "figures above are at it.")
+                + " The two readings differ by 3-6 % in the rubbers' coefficient on the SDS (its stack is ~1800 "
+                "times softer than its string, its top mass ~90 % of what moves), so the plates decide more than the "
+                "reading does.")
+
+
+def flat_above(found):
+    """The study's "at amplitudes greater than 1.4 mm, the Belleville springs become flat" (and
+    Figure 34 drawn to 1.4 mm): not flat at 1.4 mm, and flat from within 10 % above it."""
+    return found["low"] is not None and found["high"] is not None and found["low"] >= STUDY_FLAT - 1e-9 \
+        and found["high"] <= STUDY_FLAT * (1 + CLOSE)
+
+
+def _flat_text(found):
+    if found["low"] is None:
+        return f"flat already at {AMPLITUDES[0] * 1e3:g} mm"
+    if found["high"] is None:
+        return f"not flat up to {AMPLITUDES[1] * 1e3:g} mm"
+    return f"flat from {found['high'] * 1e3:.2f} mm (not at {found['low'] * 1e3:.2f})"
+
+
+def flat_amplitudes(context, plates_tried):
+    """{(reading, plates): {"low", "high", "zeta"}}: the largest amplitude searched at which the
+    stack stays off flat and the smallest at which it goes flat (None beyond the range), on a grid
+    ``AMPLITUDE_STEP`` apart, all settings' points of a round in one sweep. The stack reading by
+    bisection; the string reading, whose rubbers damp more at the same zeta, walks up from where
+    the stack reading went flat (more damping lowers the response: it cannot flatten sooner)."""
+    from .. import sweep
+
+    step = 0.5e-3 if context.quick else AMPLITUDE_STEP
+    grid = np.round(np.arange(AMPLITUDES[0], AMPLITUDES[1] + step / 2, step), 7)
+    last = len(grid) - 1
+    spacing = QUICK_SPEED_STEP if context.quick else SPEED_STEP
+    settings = {}
+    for reading in READINGS:
+        for plates in plates_tried:
+            values = {"I": 20, "J": 1, "plates": plates, "zeta": 0.15}
+            rpm = float(natural(SYSTEM, values)["rpm"])
+            speeds = sorted({*np.arange(math.ceil(WINDOW[0] * rpm), WINDOW[1] * rpm, spacing).tolist(), rpm})
+            settings[(reading, plates)] = {"zeta": equivalent_zeta(SYSTEM, values, reading), "plates": plates,
+                                           "speeds": speeds}
+    store = context.out / "readings_flat.csv"
+
+    def flat_at(pairs):
+        """Whether the stack goes flat at any of its speeds, per (setting, amplitude index)."""
+        points = [{"I": 20, "J": 1, "plates": s["plates"], "zeta": s["zeta"], "amplitude": float(grid[k]), "rpm": r}
+                  for s, k in pairs for r in s["speeds"]]
+        table = sweep.run_points(SYSTEM, points, store=store, scheduler=context.scheduler, progress=context.progress,
+                                 bistable=False)
+        return [bool(table[np.isclose(table["zeta"], s["zeta"]) & (table["plates"] == s["plates"])
+                           & np.isclose(table["amplitude"], grid[k])]["flat"].astype(bool).any()) for s, k in pairs]
+
+    stack = [settings["stack", p] for p in plates_tried]
+    ends = flat_at([(s, 0) for s in stack] + [(s, last) for s in stack])
+    for s, low_flat, high_flat in zip(stack, ends[:len(stack)], ends[len(stack):]):
+        s["lo"], s["hi"] = (None, 0) if low_flat else (0, last if high_flat else None)
+    while open_ := [s for s in stack if s["lo"] is not None and s["hi"] is not None and s["hi"] - s["lo"] > 1]:
+        middles = [(s, (s["lo"] + s["hi"]) // 2) for s in open_]
+        for (s, k), is_flat in zip(middles, flat_at(middles)):
+            s["hi" if is_flat else "lo"] = k
+    walking = []
+    for plates in plates_tried:
+        below, s = settings["stack", plates], settings["string", plates]
+        s["lo"], s["hi"] = below["lo"], below["hi"]  # flat no sooner; not flat at the top: never
+        if below["hi"] is not None:
+            s["hi"] = None
+            walking.append(s)
+            s["next"] = below["hi"]
+    while walking:
+        for s, is_flat in zip(walking, flat_at([(s, s["next"]) for s in walking])):
+            if is_flat:
+                s["hi"] = s["next"]
+            else:
+                s["lo"], s["next"] = s["next"], s["next"] + 1
+        walking = [s for s in walking if s["hi"] is None and s["next"] <= last]
+    return {key: {"low": None if s["lo"] is None else float(grid[s["lo"]]),
+                  "high": None if s["hi"] is None else float(grid[s["hi"]]), "zeta": s["zeta"]}
+            for key, s in settings.items()}
+
+
+def claims(context, report):
+    """The study's claims this folder's results can check, each with our number and a verdict by
+    a stated rule; a claim whose stage is not run says so."""
+    tool = natural(SYSTEM, BASE)["rpm"]
+    rigid = natural("RigidSDS", {"plates": PLATES})["omega"]
+    by_i = [natural(SYSTEM, {**BASE, "I": i})["rpm"] for i in (15, 20, 25)]
+    by_j = [natural(SYSTEM, {**BASE, "J": j})["rpm"] for j in (1, 2)]
+    by_wob = [natural(SYSTEM, {**BASE, "I": 25, "J": 2, "plates": p})["rpm"] for p in FIGURE_36]
+
+    def verdict(holds, rule):
+        return f"{'reproduced' if holds else 'disputed'}: {rule}"
+
+    def falling(values):
+        return all(b < a for a, b in zip(values, values[1:]))
+
+    rows = [
+        ["the tool \"can resonate successfully at 300 rpm\"", f"{tool:.0f} rpm", f"I = 20, J = 1, {PLATES} plates",
+         "inferred: the plates are not given; " + verdict(_near(tool, STUDY_RPM, NEAR), "within 5 % of 300 rpm")],
+        ["the rigid string resonates \"near 900 rad/sec or 9000 rpm\"", f"{rigid:.0f} rad/s", f"RigidSDS, {PLATES} plates",
+         "inferred: the study gives no formation stiffness (ours: a flat punch on concrete, 1.21e9 N/m); "
+         + verdict(_near(rigid, RIGID_STUDY, CLOSE), "within 10 % of 900 rad/s")],
+        ["resonance falls with I", " / ".join(f"{r:.0f}" for r in by_i) + " rpm", "I = 15 / 20 / 25, J = 1",
+         verdict(falling(by_i), "linearised, falling")],
+        ["resonance rises with J", " / ".join(f"{r:.0f}" for r in by_j) + " rpm", "J = 1 / 2, I = 20",
+         verdict(by_j[1] > by_j[0], "linearised, rising")],
+        ["resonance falls with weight on bit", " / ".join(f"{r:.0f}" for r in by_wob) + " rpm",
+         "0 / 2 / 4 / 6 plates, I = 25, J = 2", verdict(falling(by_wob), "linearised, falling")],
+    ]
+    rows.append(_flat_claim(context))
+    rows.append(_damping_claim(context))
+    rows.append(["stack friction after eq. xxi-xxv", "the energy-consistent law by default, the study's as "
+                 "`friction_law = 1`", "chapter 5", "disputed: eq. xxv counts the surface friction once per disc in "
+                 "series (I times); each nested interface is pressed by its group's load (docs/friction.md in the "
+                 "repository derives it)"])
+    report.table(["the study", "ours", "configuration", "verdict"], rows, verdicts=3)
+
+
+def _flat_claim(context):
+    claim = "the springs go flat \"at amplitudes greater than 1.4 mm\""
+    try:
+        frame = pd.read_csv(context.out / "readings.csv")
+    except OSError:
+        return [claim, "-", "the readings stage", "not run"]
+    row = frame[(frame["reading"] == READING) & (frame["plates"] == PLATES)]
+    if row.empty or not math.isfinite(row["flat_from"].iloc[0]):
+        return [claim, "-" if row.empty else "outside the amplitudes searched", f"{PLATES} plates", "not run"]
+    low, high = row["not_flat_at"].iloc[0], row["flat_from"].iloc[0]
+    holds = flat_above({"low": low if math.isfinite(low) else None, "high": high})
+    return [claim, f"flat from {high * 1e3:.2f} mm, not at {low * 1e3:.2f}", f"I = 20, J = 1, zeta = 0.15, {PLATES} plates",
+            f"{'reproduced' if holds else 'disputed'}: not flat at 1.4 mm, flat within 10 % above it"]
+
+
+def _damping_claim(context):
+    claim = "damping lowers the resonant peak"
+    try:
+        table = pd.read_csv(context.out / "figure33.csv")
+    except OSError:
+        return [claim, "-", "Figure 33", "not run"]
+    peaks = table.groupby("zeta")["x_top_amplitude"].max()
+    falling = all(b < a for a, b in zip(peaks, peaks.iloc[1:]))
+    return [claim, " / ".join(f"{a * 1e3:.2f}" for a in peaks) + " mm",
+            "Figure 33, zeta " + " / ".join(f"{z:g}" for z in peaks.index),
+            f"{'reproduced' if falling else 'disputed'}: co-simulated peaks, falling"]

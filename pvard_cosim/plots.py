@@ -180,7 +180,7 @@ def operating_map(table, path, system, x, y, ridge=None):
     natural frequency, drawn as a line."""
     from .sweep.maps import OUTCOMES, outcomes
 
-    colours = ["tab:gray", "black", "tab:olive", "tab:orange", "tab:red", "tab:purple", "tab:blue", "tab:brown",
+    colours = ["tab:gray", "black", "tab:orange", "tab:red", "tab:purple", "tab:blue", "tab:olive", "tab:brown",
                "tab:green"]
     labels = outcomes(table)
     fig, ax = plt.subplots(figsize=(7, 5))

@@ -260,3 +260,18 @@ def test_a_row_at_a_speed_no_branch_reached_is_not_known_rather_than_unique():
     marked = mark(table, found, {"setting": ({}, [0, 1])})
     assert marked.loc[0, "bistable"] == False  # noqa: E712 (a nullable boolean)
     assert pd.isna(marked.loc[1, "bistable"])
+
+
+def test_a_screened_setting_that_may_fold_is_not_known_only_where_its_folds_could_be():
+    # bistable="screen" (the study's maps): the setting is not followed; its rows inside the
+    # continuation's window (0.6-1.6 of the natural frequency, where a fold could lie) are NA,
+    # those far from resonance keep their one orbit
+    from pvard_cosim.sweep.bistable import NOT_FOLLOWED, mark
+
+    table = pd.DataFrame({"rpm": [100.0, 296.0, 600.0], "x_top_amplitude": [1e-3, 5e-3, 1e-4]})
+    found = {"setting": {"segments": [], "folds": [], "error": NOT_FOLLOWED, "followed": False,
+                         "window": [178.0, 474.0]}}
+    marked = mark(table, found, {"setting": ({}, [0, 1, 2])})
+    assert pd.isna(marked.loc[1, "bistable"])
+    assert marked.loc[0, "bistable"] == False and marked.loc[2, "bistable"] == False  # noqa: E712
+    assert marked.attrs["bistable"] == {}  # nothing followed

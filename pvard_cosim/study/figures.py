@@ -172,8 +172,9 @@ def responses(context, report):
             png = plots.response_figure(table, context.out / "responses" / f"{name}.png",
                                         f"Figure {number}, {label}: every periodic orbit")
             upper = max(max(s["x_top_amplitude"]) for s in found["segments"] if s["stable"])
-            jumps = (f"up: at {folds[-1]:.1f} rpm; down: at {folds[0]:.1f} rpm" if len(folds) == 2
-                     else "several folds: see the figure")
+            jumps = {1: f"at {folds[0]:.1f} rpm one way (one fold found: a branch ended, see the figure)",
+                     2: f"up: at {folds[-1]:.1f} rpm; down: at {folds[0]:.1f} rpm"}.get(len(folds),
+                                                                                      "several folds: see the figure")
             rows.append([f"Figure {number}", label, " / ".join(f"{r:.1f}" for r in folds), jumps, f"{upper * 1e3:.2f}"])
             report.figure(context.relative(png), f"Figure {number} at {label}: stable orbits solid, unstable dashed, "
                           "the folds (triangles) where a rig ramping its speed jumps")

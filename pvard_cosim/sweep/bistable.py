@@ -118,7 +118,8 @@ def judge(system, table, names=None, scheduler=None, store=None, progress=False,
         if window is None:
             single[token] = {"segments": [], "folds": [], "error": "", "followed": False}
         elif not follow and not known:
-            single[token] = {"segments": [], "folds": [], "error": NOT_FOLLOWED, "followed": False}
+            single[token] = {"segments": [], "folds": [], "error": NOT_FOLLOWED, "followed": False,
+                             "window": list(window)}
         elif not (known and "covered" in known and not known.get("error")
                   and known["window"][0] <= window[0] and window[1] <= known["window"][1]):
             calls.append((system, setting, window))
@@ -146,12 +147,13 @@ def mark(table, results, settings):
         found = results.get(token)
         if found is None:
             continue
-        if found.get("error"):
-            table.loc[indices, "bistable"] = pd.NA
+        window = found.get("window")
+        if found.get("error"):  # not known where a fold could be: the window; beyond it one orbit
+            inside = [i for i in indices if window is None or window[0] <= float(table.at[i, "rpm"]) <= window[1]]
+            table.loc[inside, "bistable"] = pd.NA
         if found.get("followed", True):
             followed[token] = {"setting": setting, "folds": found.get("folds", []), "error": found.get("error", ""),
-                               "window": found.get("window")}
-        window = found.get("window")
+                               "window": window}
         for index in indices:
             rpm, amplitude = float(table.at[index, "rpm"]), float(table.at[index, "x_top_amplitude"])
             if window is None or not (window[0] <= rpm <= window[1]) or not math.isfinite(amplitude):

@@ -15,10 +15,11 @@ from ..parameters import check_value
 # runs out of travel first.
 CLASSES = [("failed run", lambda r: r["failed"]),
            ("bistable (two stable orbits)", lambda r: "bistable" in r and _known_true(r["bistable"])),
-           ("two orbits not ruled out", lambda r: "bistable" in r and pd.isna(r["bistable"])),
            ("stack flat", lambda r: bool(r["flat"])),
            ("over stroke", lambda r: r["stroke_used"] > 1), ("bit bounce", lambda r: r["F_bit_min"] < 0),
            ("stack lift-off", lambda r: bool(r["lift_off"])),
+           # beside its resonance a point that is otherwise safe may have a second orbit that is not
+           ("two orbits not ruled out", lambda r: "bistable" in r and pd.isna(r["bistable"])),
            ("fatigue-limited", lambda r: "long_life" in r and not bool(r["long_life"]) and r["stress_range"] > 0),
            ("safe", lambda r: True)]
 OUTCOMES = [name for name, _ in CLASSES]

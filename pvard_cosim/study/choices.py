@@ -151,6 +151,8 @@ def flat_amplitudes(context, plates_tried):
 
     def flat_at(pairs):
         """Whether the stack goes flat at any of its speeds, per (setting, amplitude index)."""
+        if not pairs:
+            return []
         points = [{"I": 20, "J": 1, "plates": s["plates"], "zeta": s["zeta"], "amplitude": float(grid[k]), "rpm": r}
                   for s, k in pairs for r in s["speeds"]]
         table = sweep.run_points(SYSTEM, points, store=store, scheduler=context.scheduler, progress=context.progress,
@@ -158,14 +160,19 @@ def flat_amplitudes(context, plates_tried):
         return [bool(table[np.isclose(table["zeta"], s["zeta"]) & (table["plates"] == s["plates"])
                            & np.isclose(table["amplitude"], grid[k])]["flat"].astype(bool).any()) for s, k in pairs]
 
+    # the lowest amplitude is checked with the first midpoint, the highest (whose impacting orbits
+    # are the slowest to run) only if the bisection ends there
     stack = [settings["stack", p] for p in plates_tried]
-    ends = flat_at([(s, 0) for s in stack] + [(s, last) for s in stack])
-    for s, low_flat, high_flat in zip(stack, ends[:len(stack)], ends[len(stack):]):
-        s["lo"], s["hi"] = (None, 0) if low_flat else (0, last if high_flat else None)
-    while open_ := [s for s in stack if s["lo"] is not None and s["hi"] is not None and s["hi"] - s["lo"] > 1]:
+    first = flat_at([(s, 0) for s in stack] + [(s, last // 2) for s in stack])
+    for s, low_flat, middle_flat in zip(stack, first[:len(stack)], first[len(stack):]):
+        s["lo"], s["hi"] = (None, 0) if low_flat else (last // 2, last) if not middle_flat else (0, last // 2)
+    while open_ := [s for s in stack if s["lo"] is not None and s["hi"] - s["lo"] > 1]:
         middles = [(s, (s["lo"] + s["hi"]) // 2) for s in open_]
         for (s, k), is_flat in zip(middles, flat_at(middles)):
             s["hi" if is_flat else "lo"] = k
+    top = [s for s in stack if s["lo"] is not None and s["hi"] == last]
+    for s, is_flat in zip(top, flat_at([(s, last) for s in top])):
+        s["hi"] = last if is_flat else None
     walking = []
     for plates in plates_tried:
         below, s = settings["stack", plates], settings["string", plates]

@@ -199,7 +199,7 @@ def validation(context, report):
     sample = {float(curve.loc[curve["x_top_amplitude"].idxmax(), "rpm"])}
     sample |= {float(speeds[abs(speeds - target).argmin()]) for target in (100.0, 450.0)}
     checked = sweep.run(SYSTEM, {"zeta": [0.15], "rpm": sorted(sample)}, base=BASE, engine="reference",
-                        progress=context.progress, store=context.out / "validation.csv")
+                        scheduler=context.scheduler, progress=context.progress, store=context.out / "validation.csv")
     rows = []
     for _, ref in checked.iterrows():
         cos = curve[curve["rpm"] == ref["rpm"]].iloc[0]

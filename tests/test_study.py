@@ -209,4 +209,4 @@ def test_a_stopped_study_resumes_and_only_runs_what_is_asked(study):
     rows = stage_rows(summary)
     assert rows["figure34"][1] == "this run" and rows["advice"] == ("-", "not run")
     assert len(pd.read_csv(study / "figure34.csv")) == stored
-    assert f"`pvard-cosim study --out {study} --only advice` runs it" in summary
+    assert f"`pvard-cosim study --out {study} --rpm-step 300 --quick --only advice` runs it" in summary

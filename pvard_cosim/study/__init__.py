@@ -27,6 +27,7 @@ class Stage:
     title: str     # the report's heading
     module: str    # the function that runs it, (Context, Report) -> None, adding its blocks: imported when
     function: str  # it runs, so that the command line lists the stages without loading the models
+    after: tuple = ()  # the stages whose data it reads
 
     def run(self, context, report):
         getattr(importlib.import_module(f"{__name__}.{self.module}"), self.function)(context, report)
@@ -39,7 +40,8 @@ STAGES = (
     Stage("figure35", "Figure 35: spring stacking", "figures", "figure35"),
     Stage("figure36", "Figure 36: weight on bit", "figures", "figure36"),
     Stage("rigid", "Rigid against compliant string", "figures", "rigid_vs_compliant"),
-    Stage("responses", "Where a curve folds: every stable orbit", "figures", "responses"),
+    Stage("responses", "Where a curve folds: every stable orbit", "figures", "responses",
+          ("figure33", "figure34", "figure35", "figure36")),
     Stage("validation", "Validation against the reference ODE", "figures", "validation"),
     Stage("readings", "The study's open choices: eq. xii x plates", "choices", "readings"),
     Stage("maps", "Operating maps: SDS and LDS", "tools", "maps"),
@@ -69,7 +71,9 @@ def run(out, rpm_step=RPM_STEP, scheduler=None, only=None, quick=False, command=
     settings = {"version": __version__, "rpm_step": rpm_step, "quick": quick}
     done = {}
     for k, stage in enumerate(STAGES, 1):
-        saved = _load(out, stage, settings)
+        # a stage that reads others' data is redone when more of them are done
+        key = {**settings, "after": [n for n in stage.after if done[n]]} if stage.after else settings
+        saved = _load(out, stage, key)
         if stage in chosen and saved is None:
             label = f"stage {k} of {len(STAGES)}: {stage.name}" if progress else False
             if progress:
@@ -77,22 +81,23 @@ def run(out, rpm_step=RPM_STEP, scheduler=None, only=None, quick=False, command=
             part = Report(stage.title)
             started = time.perf_counter()
             stage.run(Context(out, scheduler, rpm_step, quick, label), part)
-            saved = {"settings": settings, "seconds": time.perf_counter() - started, "blocks": part.blocks,
+            saved = {"settings": key, "seconds": time.perf_counter() - started, "blocks": part.blocks,
                      "when": "this run"}
             _save(out, stage, saved)
         done[stage.name] = saved
+    again = " ".join([f"--rpm-step {rpm_step}"] + (["--quick"] if quick else []))
     report = Report("pvard-cosim study report")
     _what_was_run(report, out, rpm_step, scheduler, quick, command, done)
     for stage in STAGES:
         report.heading(stage.title)
         if done[stage.name] is None:
-            report.text(f"Not run in this folder: `pvard-cosim study --out {out} --only {stage.name}` runs it.")
+            report.text(f"Not run in this folder: `pvard-cosim study --out {out} {again} --only {stage.name}` runs it.")
         else:
             report.blocks += [tuple(block) for block in done[stage.name]["blocks"]]
     from . import choices
 
     report.heading("Against the study")
-    choices.claims(Context(out, scheduler, rpm_step, quick, False), report)
+    choices.claims(Context(out, scheduler, rpm_step, quick, False), report, {n for n, part in done.items() if part})
     report.heading("Data")
     report.files(sorted(p.relative_to(out) for p in out.rglob("*.csv")))
     return report.write(out)

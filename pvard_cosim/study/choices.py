@@ -17,8 +17,9 @@ READING = "stack"
 BASE = {"I": 20, "J": 1, "plates": PLATES, "amplitude": 0.5e-3}
 INFERRED = (f"I = 20, J = 1, {PLATES} plates, eq. xii read with the stack's tangent stiffness and the top mass, rock "
             "amplitude 0.5 mm: inferred. The study does not say how many plates load the stack of Figures 33-35 nor "
-            "which stiffness and mass its eq. xii means; of the readings x plates 0-4 (the readings stage below) this "
-            "is the one that reproduces the most of its claims. The rigid string is compared at the same plates.")
+            "which stiffness and mass its eq. xii means; the readings stage below ranks each reading x plates 0-4 by the "
+            "study's claims it reproduces, and says whether this one comes first (on 2 cores it did: docs/study.md). "
+            "The rigid string is compared at the same plates.")
 SYSTEM = "CompliantSDS"
 STUDY_RPM = 300.0  # "can resonate successfully at 300 rpm" (Figures 35 and 36)
 NEAR = 0.05        # a resonance within 5 % of the study's speed reproduces it
@@ -35,7 +36,7 @@ AMPLITUDES = (0.5e-3, 2.5e-3)  # searched between
 # speed lay between 0.977 and 1.019 of it (measured over 0.90-1.02, which cut the 1.019 off)
 WINDOW = (0.96, 1.04)
 SPEED_STEP = 2.0       # rpm
-QUICK_SPEED_STEP = 30.0
+QUICK_SPEED_STEP, QUICK_AMPLITUDE_STEP = 30.0, 0.5e-3
 
 
 def natural(system, values):
@@ -51,6 +52,7 @@ def _near(value, target, tolerance):
 def readings(context, report):
     """Each reading x plates against the claims that depend on them, with the numbers."""
     plates_tried = (0, 4) if context.quick else PLATES_TRIED
+    speed_step, amplitude_step = (QUICK_SPEED_STEP, QUICK_AMPLITUDE_STEP) if context.quick else (SPEED_STEP, AMPLITUDE_STEP)
     flat = flat_amplitudes(context, plates_tried)
     rows, table = [], []
     for reading in READINGS:
@@ -91,8 +93,8 @@ def readings(context, report):
                 "column zeta'). Each against the claims that depend on the reading or the plates: a resonance within "
                 f"5 % of 300 rpm among Figure 35's stacks and Figure 36's plates, the stack not flat at 1.4 mm and "
                 f"flat from within 10 % above it (I = 20, J = 1, zeta = 0.15, co-simulated from the linearised start at speeds "
-                f"{WINDOW[0]:g}-{WINDOW[1]:g} of the natural frequency {SPEED_STEP:g} rpm apart, amplitudes "
-                f"{AMPLITUDE_STEP * 1e3:g} mm apart), the rigid string within 10 % of 900 rad/s, and the trends with "
+                f"{WINDOW[0]:g}-{WINDOW[1]:g} of the natural frequency {speed_step:g} rpm apart, amplitudes "
+                f"{amplitude_step * 1e3:g} mm apart), the rigid string within 10 % of 900 rad/s, and the trends with "
                 "I and J.")
     report.table(["reading", "plates", "zeta'", "300 rpm in Figure 35", "300 rpm in Figure 36", "flat above 1.4 mm",
                   "rigid near 900 rad/s", "trends", "reproduced", "mean miss"], rows)
@@ -121,10 +123,13 @@ def flat_above(found):
 
 def _flat_text(found):
     if found["low"] is None:
-        return f"flat already at {AMPLITUDES[0] * 1e3:g} mm"
-    if found["high"] is None:
-        return f"not flat up to {AMPLITUDES[1] * 1e3:g} mm"
-    return f"flat from {found['high'] * 1e3:.2f} mm (not at {found['low'] * 1e3:.2f})"
+        text = f"flat already at {AMPLITUDES[0] * 1e3:g} mm"
+    elif found["high"] is None:
+        text = f"not flat up to {AMPLITUDES[1] * 1e3:g} mm"
+    else:
+        text = f"flat from {found['high'] * 1e3:.2f} mm (not at {found['low'] * 1e3:.2f})"
+    failed = found.get("failed")
+    return text + (f"; runs failed at {', '.join(f'{a * 1e3:.2f}' for a in failed)} mm, counted not flat" if failed else "")
 
 
 def flat_amplitudes(context, plates_tried):
@@ -135,7 +140,7 @@ def flat_amplitudes(context, plates_tried):
     the stack reading went flat (more damping lowers the response: it cannot flatten sooner)."""
     from .. import sweep
 
-    step = 0.5e-3 if context.quick else AMPLITUDE_STEP
+    step = QUICK_AMPLITUDE_STEP if context.quick else AMPLITUDE_STEP
     grid = np.round(np.arange(AMPLITUDES[0], AMPLITUDES[1] + step / 2, step), 7)
     last = len(grid) - 1
     spacing = QUICK_SPEED_STEP if context.quick else SPEED_STEP
@@ -157,8 +162,15 @@ def flat_amplitudes(context, plates_tried):
                   for s, k in pairs for r in s["speeds"]]
         table = sweep.run_points(SYSTEM, points, store=store, scheduler=context.scheduler, progress=context.progress,
                                  bistable=False)
-        return [bool(table[np.isclose(table["zeta"], s["zeta"]) & (table["plates"] == s["plates"])
-                           & np.isclose(table["amplitude"], grid[k])]["flat"].astype(bool).any()) for s, k in pairs]
+        found = []
+        for s, k in pairs:
+            rows = table[np.isclose(table["zeta"], s["zeta"]) & (table["plates"] == s["plates"])
+                         & np.isclose(table["amplitude"], grid[k])]
+            flat = bool(rows["flat"].astype(bool).any())
+            if not flat and sweep.failed(rows).any():  # counted not flat, and said so
+                s.setdefault("failed", []).append(float(grid[k]))
+            found.append(flat)
+        return found
 
     # the lowest amplitude is checked with the first midpoint, the highest (whose impacting orbits
     # are the slowest to run) only if the bisection ends there
@@ -189,13 +201,14 @@ def flat_amplitudes(context, plates_tried):
                 s["lo"], s["next"] = s["next"], s["next"] + 1
         walking = [s for s in walking if s["hi"] is None and s["next"] <= last]
     return {key: {"low": None if s["lo"] is None else float(grid[s["lo"]]),
-                  "high": None if s["hi"] is None else float(grid[s["hi"]]), "zeta": s["zeta"]}
+                  "high": None if s["hi"] is None else float(grid[s["hi"]]), "zeta": s["zeta"],
+                  "failed": s.get("failed", [])}
             for key, s in settings.items()}
 
 
-def claims(context, report):
+def claims(context, report, done):
     """The study's claims this folder's results can check, each with our number and a verdict by
-    a stated rule; a claim whose stage is not run says so."""
+    a stated rule; a claim whose stage is not done (``done``: the names of those that are) says so."""
     tool = natural(SYSTEM, BASE)["rpm"]
     rigid = natural("RigidSDS", {"plates": PLATES})["omega"]
     by_i = [natural(SYSTEM, {**BASE, "I": i})["rpm"] for i in (15, 20, 25)]
@@ -221,8 +234,10 @@ def claims(context, report):
         ["resonance falls with weight on bit", " / ".join(f"{r:.0f}" for r in by_wob) + " rpm",
          "0 / 2 / 4 / 6 plates, I = 25, J = 2", verdict(falling(by_wob), "linearised, falling")],
     ]
-    rows.append(_flat_claim(context))
-    rows.append(_damping_claim(context))
+    rows.append(_flat_claim(context) if "readings" in done else
+                ["the springs go flat \"at amplitudes greater than 1.4 mm\"", "-", "the readings stage", "not run"])
+    rows.append(_damping_claim(context) if "figure33" in done else
+                ["damping lowers the resonant peak", "-", "Figure 33", "not run"])
     rows.append(["stack friction after eq. xxi-xxv", "the energy-consistent law by default, the study's as "
                  "`friction_law = 1`", "chapter 5", "disputed: eq. xxv counts the surface friction once per disc in "
                  "series (I times); each nested interface is pressed by its group's load (docs/friction.md in the "
@@ -232,27 +247,22 @@ def claims(context, report):
 
 def _flat_claim(context):
     claim = "the springs go flat \"at amplitudes greater than 1.4 mm\""
-    try:
-        frame = pd.read_csv(context.out / "readings.csv")
-    except OSError:
-        return [claim, "-", "the readings stage", "not run"]
+    frame = pd.read_csv(context.out / "readings.csv")
     row = frame[(frame["reading"] == READING) & (frame["plates"] == PLATES)]
-    if row.empty or not math.isfinite(row["flat_from"].iloc[0]):
-        return [claim, "-" if row.empty else "outside the amplitudes searched", f"{PLATES} plates", "not run"]
-    low, high = row["not_flat_at"].iloc[0], row["flat_from"].iloc[0]
-    holds = flat_above({"low": low if math.isfinite(low) else None, "high": high})
-    return [claim, f"flat from {high * 1e3:.2f} mm, not at {low * 1e3:.2f}", f"I = 20, J = 1, zeta = 0.15, {PLATES} plates",
-            f"{'reproduced' if holds else 'disputed'}: not flat at 1.4 mm, flat within 10 % above it"]
+    if row.empty:
+        return [claim, "-", f"{PLATES} plates", "not run"]
+    low, high = (float(row[c].iloc[0]) for c in ("not_flat_at", "flat_from"))
+    found = {"low": low if math.isfinite(low) else None, "high": high if math.isfinite(high) else None}
+    ours = _flat_text(found)
+    return [claim, ours, f"I = 20, J = 1, zeta = 0.15, {PLATES} plates",
+            f"{'reproduced' if flat_above(found) else 'disputed'}: not flat at 1.4 mm, flat within 10 % above it"]
 
 
 def _damping_claim(context):
     claim = "damping lowers the resonant peak"
-    try:
-        table = pd.read_csv(context.out / "figure33.csv")
-    except OSError:
-        return [claim, "-", "Figure 33", "not run"]
+    table = pd.read_csv(context.out / "figure33.csv")
     peaks = table.groupby("zeta")["x_top_amplitude"].max()
-    falling = all(b < a for a, b in zip(peaks, peaks.iloc[1:]))
+    falling = len(peaks) > 1 and all(b < a for a, b in zip(peaks, peaks.iloc[1:]))
     return [claim, " / ".join(f"{a * 1e3:.2f}" for a in peaks) + " mm",
             "Figure 33, zeta " + " / ".join(f"{z:g}" for z in peaks.index),
             f"{'reproduced' if falling else 'disputed'}: co-simulated peaks, falling"]

@@ -31,8 +31,8 @@ from .store import key
 WINDOW = (0.6, 1.6)  # of the natural frequency: the continuation's speeds
 REACH = 0.8          # the linear response's swing, of the way to a kink, that may fold
 DIFFERENT = 0.1      # a row whose amplitude is this far from every stable orbit found is a third
-MAX_ORBITS = 150
-NOT_FOLLOWED = "may fold: not followed (screened only)"     # per continuation: a branch that needs more (tori, period doublings) is left there
+MAX_ORBITS = 150     # per continuation: a branch that needs more (tori, period doublings) is left there
+NOT_FOLLOWED = "may fold: not followed (screened only)"
 
 
 def settings_of(table, names):
@@ -115,13 +115,16 @@ def judge(system, table, names=None, scheduler=None, store=None, progress=False,
             continue
         known = curves.results.get(token)
         window = window_of(system, setting, rows) if may_fold(system, setting, rows) else None
+        valid = window is not None and known and "covered" in known and not known.get("error") \
+            and known["window"][0] <= window[0] and window[1] <= known["window"][1]
         if window is None:
             single[token] = {"segments": [], "folds": [], "error": "", "followed": False}
-        elif not follow and not known:
+        elif valid:
+            continue  # followed before: its result stands
+        elif not follow:
             single[token] = {"segments": [], "folds": [], "error": NOT_FOLLOWED, "followed": False,
                              "window": list(window)}
-        elif not (known and "covered" in known and not known.get("error")
-                  and known["window"][0] <= window[0] and window[1] <= known["window"][1]):
+        else:
             calls.append((system, setting, window))
     if calls:
         say(progress, f"sweep: following {len(calls)} setting(s) in speed for coexisting orbits (continuation on the "

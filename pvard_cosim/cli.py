@@ -9,7 +9,7 @@ from pathlib import Path
 
 from . import spring_curves
 from .interrupted import Interrupted
-from .parameters import check_time, check_value
+from .parameters import check_time
 from .physics import DiscSpring, spring
 from .physics.friction import ENERGY, STUDY
 from .physics.units import LENGTH_UNITS, length

@@ -1,6 +1,8 @@
 """A stack of I discs in series and J in parallel (eq. v-vii), unilateral, stiffening when flat,
 with the friction hysteresis of chapter 5 (eq. xxi-xxv)."""
 
+from functools import lru_cache
+
 import numpy as np
 
 from .backend import NUMPY, SCALAR
@@ -79,6 +81,18 @@ class SpringStack:
         self.solid_stiffness = check_positive("solid_stiffness", solid_stiffness)
         self.geometry = FrictionGeometry.of(disc)
 
+    def _identity(self):
+        return (self.disc, self.series, self.parallel, self.mu_edge, self.mu_surface, self.solid_stiffness,
+                self.friction_law)
+
+    # equal stacks are one stack: its peak and static points are solved once per process, not once
+    # per model built (a sweep builds one per point and per check: 21 ms of bisection each)
+    def __eq__(self, other):
+        return isinstance(other, SpringStack) and self._identity() == other._identity()
+
+    def __hash__(self):
+        return hash(self._identity())
+
     def __repr__(self):
         return (f"SpringStack({self.disc!r}, series={self.series}, parallel={self.parallel}, "
                 f"mu_edge={self.mu_edge}, mu_surface={self.mu_surface}, friction_law={self.friction_law})")
@@ -121,6 +135,9 @@ class SpringStack:
 
     def peak(self, direction=0.0):
         """(deflection, load) of the highest load before the stack is flat."""
+        return _peak(self, float(direction))
+
+    def _peak(self, direction):
         stroke = self.stroke
         grid = np.linspace(0.0, stroke, 2001)
         k = int(np.argmax(self.load(grid, direction)))
@@ -142,6 +159,12 @@ class SpringStack:
         rising branch (frictionless by default: the rest point of the dynamic model). Loads the
         stack cannot carry before it is flat are refused, with the limit."""
         load = np.asarray(load, dtype=float)
+        if load.ndim == 0:  # a model's rest point: solved once per stack and load
+            return np.asarray(_static_point(self, float(load), float(direction)))
+        return self._static_deflection(load, direction)
+
+    def _static_deflection(self, load, direction):
+        load = np.asarray(load, dtype=float)
         top, capacity = self.peak(direction)
         if np.any(~np.isfinite(load)) or np.any(load < 0):
             raise ValueError(f"load = {load} must be finite and >= 0 N")
@@ -156,6 +179,14 @@ class SpringStack:
             below = self.load(middle, direction) < load
             low, high = np.where(below, middle, low), np.where(below, high, middle)
         return 0.5 * (low + high)
+
+
+_peak = lru_cache(maxsize=1024)(SpringStack._peak)
+
+
+@lru_cache(maxsize=4096)
+def _static_point(stack, load, direction):
+    return float(stack._static_deflection(load, direction))
 
 
 def _check_direction(direction):

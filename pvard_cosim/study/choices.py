@@ -36,6 +36,10 @@ AMPLITUDES = (0.5e-3, 2.5e-3)  # searched between
 # speed lay between 0.977 and 1.019 of it (measured over 0.90-1.02, which cut the 1.019 off)
 WINDOW = (0.96, 1.04)
 SPEED_STEP = 2.0       # rpm
+# a setting's speeds run nearest the natural frequency first, the nearest alone, then CHUNK at a
+# time: its first flat run answers "flat", and those (impacting orbits that never settle) are the
+# slowest of all; above the threshold the nearest speed is flat (Figure 34's grid, measured)
+CHUNK = 4
 QUICK_SPEED_STEP, QUICK_AMPLITUDE_STEP = 30.0, 0.5e-3
 
 
@@ -151,26 +155,33 @@ def flat_amplitudes(context, plates_tried):
             rpm = float(natural(SYSTEM, values)["rpm"])
             speeds = sorted({*np.arange(math.ceil(WINDOW[0] * rpm), WINDOW[1] * rpm, spacing).tolist(), rpm})
             settings[(reading, plates)] = {"zeta": equivalent_zeta(SYSTEM, values, reading), "plates": plates,
-                                           "speeds": speeds}
+                                           "speeds": sorted(speeds, key=lambda r: abs(r - rpm))}
     store = context.out / "readings_flat.csv"
 
     def flat_at(pairs):
-        """Whether the stack goes flat at any of its speeds, per (setting, amplitude index)."""
-        if not pairs:
-            return []
-        points = [{"I": 20, "J": 1, "plates": s["plates"], "zeta": s["zeta"], "amplitude": float(grid[k]), "rpm": r}
-                  for s, k in pairs for r in s["speeds"]]
-        table = sweep.run_points(SYSTEM, points, store=store, scheduler=context.scheduler, progress=context.progress,
-                                 bistable=False)
-        found = []
-        for s, k in pairs:
-            rows = table[np.isclose(table["zeta"], s["zeta"]) & (table["plates"] == s["plates"])
-                         & np.isclose(table["amplitude"], grid[k])]
-            flat = bool(rows["flat"].astype(bool).any())
-            if not flat and sweep.failed(rows).any():  # counted not flat, and said so
+        """Whether the stack goes flat at any of its speeds, per (setting, amplitude index): the
+        nearest speed first, then ``CHUNK`` of each pair at a time, all pairs' in one sweep; a
+        pair ends at its first flat run."""
+        flat, failed = [False] * len(pairs), [False] * len(pairs)
+        most = max((len(s["speeds"]) for s, _ in pairs), default=0)
+        for chunk in [slice(0, 1)] + [slice(a, a + CHUNK) for a in range(1, most, CHUNK)]:
+            open_ = [i for i, (s, _) in enumerate(pairs) if not flat[i] and chunk.start < len(s["speeds"])]
+            if not open_:
+                break
+            points = [{"I": 20, "J": 1, "plates": s["plates"], "zeta": s["zeta"], "amplitude": float(grid[k]), "rpm": r}
+                      for s, k in (pairs[i] for i in open_) for r in s["speeds"][chunk]]
+            table = sweep.run_points(SYSTEM, points, store=store, scheduler=context.scheduler,
+                                     progress=context.progress, bistable=False)
+            for i in open_:
+                s, k = pairs[i]
+                rows = table[np.isclose(table["zeta"], s["zeta"]) & (table["plates"] == s["plates"])
+                             & np.isclose(table["amplitude"], grid[k])]
+                flat[i] = bool(rows["flat"].astype(bool).any())
+                failed[i] = failed[i] or bool(sweep.failed(rows).any())
+        for (s, k), is_flat, has_failed in zip(pairs, flat, failed):
+            if not is_flat and has_failed:  # counted not flat, and said so
                 s.setdefault("failed", []).append(float(grid[k]))
-            found.append(flat)
-        return found
+        return flat
 
     # the lowest amplitude is checked with the first midpoint, the highest (whose impacting orbits
     # are the slowest to run) only if the bisection ends there

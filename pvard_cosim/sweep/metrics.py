@@ -25,11 +25,12 @@ METRICS = ("x_top_amplitude", "delta_stack_min", "delta_stack_max", "F_bit_min",
            "stroke_used", "energy_dissipated_per_cycle", "energy_error", "settled_time") + DUTY  # the numbers of a row
 
 
-def cycles(frame, period):
-    """Index arrays of the whole revolutions in ``frame`` (each includes both its ends)."""
+def cycles(frame, period, last=None):
+    """Index arrays of the whole revolutions in ``frame`` (each includes both its ends); ``last``:
+    only the last that many (a check of a running point reads no more)."""
     t = frame["time"].to_numpy()
     count = int(math.floor(t[-1] / period + 1e-9))
-    edges = np.arange(count + 1) * period
+    edges = np.arange(0 if last is None else max(count - last, 0), count + 1) * period
     starts = np.searchsorted(t, edges[:-1] - 1e-9 * period, side="left")
     ends = np.searchsorted(t, edges[1:] + 1e-9 * period, side="right")
     return [np.arange(a, b) for a, b in zip(starts, ends)]
@@ -56,7 +57,9 @@ def settled_time(frame, period, persist, latest=False):
     :func:`persistence` of the system's modes at this period. ``latest``: judge only the last
     revolutions (a run checked every revolution stops at the first that settles)."""
     x, t = frame["x_top"].to_numpy(), frame["time"].to_numpy()
-    revolutions = cycles(frame, period)
+    revolutions = cycles(frame, period, CYCLES_SETTLED + 1 if latest else None)
+    count = int(math.floor(t[-1] / period + 1e-9))  # revolutions[k] is the run's revolution skipped + k
+    skipped = count - len(revolutions)
     first = max(1, len(revolutions) - CYCLES_SETTLED) if latest else 1
     below = 0
     for k in range(first, len(revolutions)):
@@ -65,7 +68,7 @@ def settled_time(frame, period, persist, latest=False):
         amplitude = np.ptp(x[now]) / 2
         below = below + 1 if change / persist < SETTLE * max(amplitude, 1e-15) else 0
         if below >= CYCLES_SETTLED:
-            return (k + 1) * period
+            return (skipped + k + 1) * period
     return math.nan
 
 

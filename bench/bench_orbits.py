@@ -7,9 +7,14 @@ measured in this one run:
    the sweep's defaults, each point from the linearised periodic start to its settled orbit, the
    bistable judgement left out); wall times and the system-FMU sweep beside it;
 2. the robust advisor on the SDS over 250-350 rpm (``advise``: tolerances, friction) within 2x of
-   the advisor without them (nominal points only, frictionless: the advisor before the tolerances).
+   the advisor without them (nominal points only, frictionless: the advisor before the tolerances);
 
-    python bench/bench_orbits.py              # both
+and, with ``--only tolerance``, what the shooting tolerance costs and changes: the same curve
+over 0.6-1.6 of its natural frequency (the sweeps' window), its continuation's corrector
+accepting at 1e-8 (the integrator's own rtol) and at ``TOLERANCE``: revolutions, wall, corrections that failed, folds, and the
+largest difference of the stable amplitudes on a grid of 41 speeds.
+
+    python bench/bench_orbits.py              # the targets
     python bench/bench_orbits.py --only response
 """
 
@@ -17,6 +22,10 @@ import argparse
 import time
 
 import numpy as np
+
+from pvard_cosim.modes import modes
+from pvard_cosim.orbits import continuation, shooting
+from pvard_cosim.orbits.response import stable_amplitudes
 
 from pvard_cosim import sweep
 from pvard_cosim.advisor import advise
@@ -72,14 +81,46 @@ def robust_advisor():
     print(f"target 2, robust / before: {after / before:.2f} (<= 2): {verdict(after / before <= 2)}")
 
 
+def tolerance():
+    natural = float(modes("CompliantSDS", FIGURE_34)["rpm"].iloc[0])
+    window = (0.6 * natural, 1.6 * natural)
+    grid = np.linspace(*window, 41)
+    newton, failed = continuation.Continuation._newton, []
+
+    def counted(self, *args):
+        orbit = newton(self, *args)
+        failed[-1][orbit is None] += 1
+        return orbit
+
+    continuation.Continuation._newton = counted
+    found = {}
+    for accepted in (1e-8, shooting.TOLERANCE):
+        shooting.TOLERANCE = continuation.TOLERANCE = accepted
+        failed.append([0, 0])
+        started = time.perf_counter()
+        response = frequency_response("CompliantSDS", rpm=window, parameters=FIGURE_34)
+        wall = time.perf_counter() - started
+        found[accepted] = [sorted(stable_amplitudes(response, r)) for r in grid]
+        folds = ", ".join(f"{r:.3f}" for r in response.attrs["folds"]["rpm"])
+        print(f"accepted at {accepted:g}: {len(response)} orbits, {response.attrs['cost']['revolutions']} revolutions, "
+              f"{wall:.1f} s wall, {failed[-1][1]} of {sum(failed[-1])} corrections failed, folds at {folds} rpm")
+    tight, loose = found.values()
+    same = all(len(a) == len(b) for a, b in zip(tight, loose))
+    differ = max((abs(b / a - 1) for x, y in zip(tight, loose) for a, b in zip(x, y)), default=0.0)
+    print(f"the same number of stable orbits at every speed: {same}; amplitudes differ by at most {differ:.2%} "
+          "(between the orbits each continuation placed, the curve is interpolated)")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--only", choices=["response", "advisor"])
+    parser.add_argument("--only", choices=["response", "advisor", "tolerance"])
     args = parser.parse_args()
     if args.only in (None, "response"):
         response_against_sweep()
     if args.only in (None, "advisor"):
         robust_advisor()
+    if args.only == "tolerance":
+        tolerance()
 
 
 if __name__ == "__main__":

@@ -2,7 +2,8 @@
 issue 18, printed with "met" or "NOT met"; medians of interleaved repeats):
 
 1. ``pvard_cosim.cosimulate("CompliantSDS", stop_time=1.0)`` <= 2x ``fmpy.simulate_fmu`` of the
-   system FMU (also with ``as_frame=False``: the same columns as fmpy's structured array);
+   system FMU (also with ``as_frame=False``: the same columns as fmpy's structured array; and
+   the floor of a DataFrame result: fmpy's run turned into one, which pays pandas' import);
 2. ``pvard-cosim simulate CompliantSDS --stop-time 1`` <= 2x ``fmpy simulate`` of the same FMU;
 3. running imports no sympy;
 
@@ -26,6 +27,9 @@ SYSTEM_FMU = str(FMUS / "CompliantSDS.fmu")
 BIN = Path(sys.executable).parent
 CASES = {
     "fmpy.simulate_fmu": [sys.executable, "-c", f"import fmpy; fmpy.simulate_fmu({SYSTEM_FMU!r}, stop_time=1.0)"],
+    # what fmpy pays for the same DataFrame: the floor of a frame's first run
+    "fmpy.simulate_fmu + DataFrame": [sys.executable, "-c", f"import fmpy, pandas; "
+                                      f"pandas.DataFrame(fmpy.simulate_fmu({SYSTEM_FMU!r}, stop_time=1.0))"],
     "cosimulate": [sys.executable, "-c", "import pvard_cosim; pvard_cosim.cosimulate('CompliantSDS', stop_time=1.0)"],
     "cosimulate(as_frame=False)": [sys.executable, "-c", "import pvard_cosim; "
                                    "pvard_cosim.cosimulate('CompliantSDS', stop_time=1.0, as_frame=False)"],
@@ -64,6 +68,9 @@ def main():
                          ("pvard-cosim simulate", "fmpy simulate")):
         ratio = median[ours] / median[theirs]
         print(f"{ours} / {theirs}: {ratio:.2f} (<= 2): {verdict(ratio <= 2)}")
+    floor = median["fmpy.simulate_fmu + DataFrame"] / median["fmpy.simulate_fmu"]
+    print(f"(a DataFrame's floor, fmpy's run made a frame / fmpy's run: {floor:.2f}; cosimulate / fmpy's run made a "
+          f"frame: {median['cosimulate'] / median['fmpy.simulate_fmu + DataFrame']:.2f})")
     probe = subprocess.run([sys.executable, "-c", "import sys, pvard_cosim; pvard_cosim.cosimulate('CompliantSDS', "
                             "stop_time=0.1); print('sympy' in sys.modules)"], capture_output=True, text=True, check=True)
     print(f"running imports no sympy: {verdict(probe.stdout.strip() == 'False')}")

@@ -19,7 +19,9 @@ from ..reference.systems import DEFAULTS, start_names
 
 ENGINES = ORBITS
 # Integrator tolerances of a period map: its round-off must stay well below the finite-difference
-# steps of the monodromy matrix (1e-6 of the state's scale) and the orbit's residual (1e-8).
+# steps of the monodromy matrix (1e-4 of the state's scale) and the orbit's residual (1e-7). The
+# FMU's 1e-8 gives the Floquet multipliers to 1e-5 of an rtol 1e-10 map (1e-7: 5e-4, too near
+# the 1e-3 that makes a multiplier marginal).
 RTOL = {"fmu": 1e-8, "reference": 1e-9}
 SAMPLES = 200  # per revolution, where a revolution is recorded for its metrics
 

@@ -19,7 +19,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-TOLERANCE = 1e-8   # accepted: max |P(x) - x| / scale
+# accepted: max |P(x) - x| / scale. Ten times the FMU map's integrator tolerance: asked for its
+# own rtol (1e-8), Newton chased the integrator's noise where an orbit crosses a kink (44 of 152
+# corrections failed on Figure 34's 1.4 mm curve, and each failure halved the step); at 1e-7, 15
+# of 96 did, in 0.55 of the time, the folds the same to 1e-3 rpm and the stable amplitudes to
+# 0.2 % (`python bench/bench_orbits.py --only tolerance`)
+TOLERANCE = 1e-7
 STEP = 1e-4        # finite-difference step of the monodromy matrix, of the state's scale
 MAX_ITERATIONS = 12
 MAX_DAMPING = 6    # halvings of a Newton step whose residual grows

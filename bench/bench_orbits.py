@@ -10,8 +10,8 @@ measured in this one run:
    the advisor without them (nominal points only, frictionless: the advisor before the tolerances);
 
 and, with ``--only tolerance``, what the shooting tolerance costs and changes: the same curve
-over 0.6-1.6 of its natural frequency (the sweeps' window), its continuation's corrector
-accepting at 1e-8 (the integrator's own rtol) and at ``TOLERANCE``: revolutions, wall, corrections that failed, folds, and the
+over 0.6-1.6 of its natural frequency (the sweeps' window), its orbits accepted at 1e-8 (the
+integrator's own rtol) and at ``TOLERANCE``: revolutions, wall, corrections that failed, folds, and the
 largest difference of the stable amplitudes on a grid of 41 speeds.
 
     python bench/bench_orbits.py              # the targets
@@ -93,17 +93,21 @@ def tolerance():
         return orbit
 
     continuation.Continuation._newton = counted
-    found = {}
-    for accepted in (1e-8, shooting.TOLERANCE):
-        shooting.TOLERANCE = continuation.TOLERANCE = accepted
-        failed.append([0, 0])
-        started = time.perf_counter()
-        response = frequency_response("CompliantSDS", rpm=window, parameters=FIGURE_34)
-        wall = time.perf_counter() - started
-        found[accepted] = [sorted(stable_amplitudes(response, r)) for r in grid]
-        folds = ", ".join(f"{r:.3f}" for r in response.attrs["folds"]["rpm"])
-        print(f"accepted at {accepted:g}: {len(response)} orbits, {response.attrs['cost']['revolutions']} revolutions, "
-              f"{wall:.1f} s wall, {failed[-1][1]} of {sum(failed[-1])} corrections failed, folds at {folds} rpm")
+    found, kept = {}, shooting.TOLERANCE
+    try:
+        for accepted in (1e-8, kept):
+            shooting.TOLERANCE = continuation.TOLERANCE = accepted  # the first orbits, landings and corrector
+            failed.append([0, 0])
+            started = time.perf_counter()
+            response = frequency_response("CompliantSDS", rpm=window, parameters=FIGURE_34)
+            wall = time.perf_counter() - started
+            found[accepted] = [sorted(stable_amplitudes(response, r)) for r in grid]
+            folds = ", ".join(f"{r:.3f}" for r in response.attrs["folds"]["rpm"])
+            print(f"accepted at {accepted:g}: {len(response)} orbits, {response.attrs['cost']['revolutions']} "
+                  f"revolutions, {wall:.1f} s wall, {failed[-1][1]} of {sum(failed[-1])} corrections failed, folds "
+                  f"at {folds} rpm")
+    finally:
+        continuation.Continuation._newton, shooting.TOLERANCE, continuation.TOLERANCE = newton, kept, kept
     tight, loose = found.values()
     same = all(len(a) == len(b) for a, b in zip(tight, loose))
     differ = max((abs(b / a - 1) for x, y in zip(tight, loose) for a, b in zip(x, y)), default=0.0)

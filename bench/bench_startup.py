@@ -63,7 +63,7 @@ def main():
                 times[name].append(wall(command, out))
     median = {name: statistics.median(values) for name, values in times.items()}
     for name, value in median.items():
-        print(f"{name:28s} {value:6.3f} s (median of {args.repeats}; min {min(times[name]):.3f} s)")
+        print(f"{name:30s} {value:6.3f} s (median of {args.repeats}; min {min(times[name]):.3f} s)")
     for ours, theirs in (("cosimulate", "fmpy.simulate_fmu"), ("cosimulate(as_frame=False)", "fmpy.simulate_fmu"),
                          ("pvard-cosim simulate", "fmpy simulate")):
         ratio = median[ours] / median[theirs]

@@ -102,7 +102,8 @@ def test_the_reference_ode_holds_both_orbits_with_the_fmus_amplitudes_and_stabil
     for orbit in stable_orbits(figure34, rpm):
         checked = shoot(reference, rpm, orbit.state, matrix=orbit.monodromy)
         amplitude = lambda o: np.ptp(o.revolution["x_top"]) / 2
-        # both integrators at their tolerances (RODAS4 1e-8, Radau 1e-9): amplitudes to 1e-5
+        # both integrators at their tolerances (RODAS4 1e-8, Radau 1e-9), both orbits accepted at 1e-7 of
+        # the rock's amplitude (TOLERANCE): amplitudes to 1e-5
         assert amplitude(checked) == pytest.approx(amplitude(orbit), rel=1e-5)
         assert checked.stable and checked.multiplier == pytest.approx(orbit.multiplier, abs=1e-2)
 

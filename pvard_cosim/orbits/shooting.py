@@ -22,7 +22,7 @@ import numpy as np
 # accepted: max |P(x) - x| / scale. Ten times the FMU map's integrator tolerance: asked for its
 # own rtol (1e-8), Newton chased the integrator's noise where an orbit crosses a kink (44 of 152
 # corrections failed on Figure 34's 1.4 mm curve, and each failure halved the step); at 1e-7, 15
-# of 96 did, in 0.55 of the time, the folds the same to 1e-3 rpm and the stable amplitudes to
+# of 96 did, in 0.69 of the revolutions, the folds the same to 1e-3 rpm, the stable amplitudes to
 # 0.2 % (`python bench/bench_orbits.py --only tolerance`)
 TOLERANCE = 1e-7
 STEP = 1e-4        # finite-difference step of the monodromy matrix, of the state's scale
@@ -89,10 +89,12 @@ def multipliers_of(matrix):
     return values[np.argsort(-np.abs(values))]
 
 
-def shoot(period_map, rpm, guess, matrix=None, tolerance=TOLERANCE, max_iterations=MAX_ITERATIONS):
+def shoot(period_map, rpm, guess, matrix=None, tolerance=None, max_iterations=MAX_ITERATIONS):
     """The periodic orbit at ``rpm`` nearest ``guess`` (Newton from it), as an :class:`Orbit`.
     ``matrix``: a monodromy matrix to start Newton's iteration with (a neighbour's), else one
-    is measured at the guess. Raises :class:`NotConverged` with the residual reached."""
+    is measured at the guess. ``tolerance``: the acceptance, default ``TOLERANCE``. Raises
+    :class:`NotConverged` with the residual reached."""
+    tolerance = TOLERANCE if tolerance is None else tolerance
     scale = period_map.scale(rpm)
     x = np.asarray(guess, dtype=float).copy()
     end, revolution = period_map(rpm, x, record=True)

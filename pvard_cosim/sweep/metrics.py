@@ -25,11 +25,16 @@ METRICS = ("x_top_amplitude", "delta_stack_min", "delta_stack_max", "F_bit_min",
            "stroke_used", "energy_dissipated_per_cycle", "energy_error", "settled_time") + DUTY  # the numbers of a row
 
 
+def whole_revolutions(t, period):
+    """How many whole revolutions the times ``t`` cover."""
+    return int(math.floor(t[-1] / period + 1e-9))
+
+
 def cycles(frame, period, last=None):
     """Index arrays of the whole revolutions in ``frame`` (each includes both its ends); ``last``:
     only the last that many (a check of a running point reads no more)."""
     t = frame["time"].to_numpy()
-    count = int(math.floor(t[-1] / period + 1e-9))
+    count = whole_revolutions(t, period)
     edges = np.arange(0 if last is None else max(count - last, 0), count + 1) * period
     starts = np.searchsorted(t, edges[:-1] - 1e-9 * period, side="left")
     ends = np.searchsorted(t, edges[1:] + 1e-9 * period, side="right")
@@ -58,8 +63,7 @@ def settled_time(frame, period, persist, latest=False):
     revolutions (a run checked every revolution stops at the first that settles)."""
     x, t = frame["x_top"].to_numpy(), frame["time"].to_numpy()
     revolutions = cycles(frame, period, CYCLES_SETTLED + 1 if latest else None)
-    count = int(math.floor(t[-1] / period + 1e-9))  # revolutions[k] is the run's revolution skipped + k
-    skipped = count - len(revolutions)
+    skipped = whole_revolutions(t, period) - len(revolutions)  # revolutions[k] is the run's skipped + k
     first = max(1, len(revolutions) - CYCLES_SETTLED) if latest else 1
     below = 0
     for k in range(first, len(revolutions)):

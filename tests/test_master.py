@@ -220,7 +220,7 @@ def test_archives_with_paths_outside_their_folder_are_refused(tmp_path):
 
 def test_a_run_ends_at_the_first_check_its_until_accepts():
     run = cosimulate("CompliantSDS", master="gauss-seidel", step=1e-3, stop_time=1.0, every=0.02,
-                     until=lambda frame: frame["time"].iloc[-1] >= 0.05)
+                     until=lambda columns: columns["time"][-1] >= 0.05)
     assert run["time"].iloc[-1] == pytest.approx(0.06)  # checks at 0.02, 0.04, 0.06 s
     with pytest.raises(ValueError, match="every = None must be a finite time > 0 s"):
         cosimulate("CompliantSDS", stop_time=1.0, until=lambda frame: True)

@@ -53,7 +53,7 @@ def test_bad_parameters_are_refused_before_any_work(parameters, message):
 
 
 def test_the_reference_ends_at_the_first_check_its_until_accepts():
-    ref = reference.solve("CompliantSDS", stop_time=1.0, every=0.02, until=lambda frame: frame["time"].iloc[-1] >= 0.05)
+    ref = reference.solve("CompliantSDS", stop_time=1.0, every=0.02, until=lambda columns: columns["time"][-1] >= 0.05)
     assert ref["time"].iloc[-1] == pytest.approx(0.06)
 
 

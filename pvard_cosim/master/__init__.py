@@ -31,8 +31,9 @@ def cosimulate(system, *, master=DEFAULT, step=None, stop_time=None, parameters=
     (what the rock put in). The default master and step
     meet the validation targets (validation.md). The run is kept as ``result.attrs["master"]``
     (counters: steps, rejected, passes, jacobians, do_steps per FMU, wall_time). With
-    ``until(frame) -> bool``, checked every ``every`` seconds of simulated time, the run ends at
-    the first check that returns true (or at ``stop_time``). A run that blows up, does not
+    ``until(columns) -> bool``, checked every ``every`` seconds of simulated time on the run so
+    far as {name: NumPy array} (the result's columns: no DataFrame is built for a check), the run
+    ends at the first check that returns true (or at ``stop_time``). A run that blows up, does not
     converge, or whose coupling creates energy no source explains raises :class:`Diverged`.
     ``as_frame=False``: the same columns as a NumPy structured array, as ``fmpy.simulate_fmu``
     returns its result (no attrs; pandas is not imported).
@@ -98,9 +99,8 @@ def _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_t
         check_time("every", every)
     runner = kind(the_plan, step, tolerance, extrapolation, output_interval)
     columns_of = _columns(the_plan, runner)
-    table = _frame if as_frame else _structured
-    times, records = runner.run(stop_time, until and (lambda t, r: until(table(columns_of(t, r)))), every)
-    result = table(columns_of(times, records))
+    times, records = runner.run(stop_time, until and (lambda t, r: until(columns_of(t, r))), every)
+    result = (_frame if as_frame else _structured)(columns_of(times, records))
     if runner.interrupted:
         raise Interrupted(f"{the_plan.system}: interrupted at t = {times[-1]:g} s of {stop_time:g} s", result)
     share = runner.energies.share(records) if runner.coupled.bonds else 0.0

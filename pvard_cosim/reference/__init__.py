@@ -25,8 +25,9 @@ def solve(system, *, stop_time, parameters=None, output_interval=1e-3, rtol=RTOL
 
     Returns a DataFrame with ``time, x_top, delta_stack, F_bit`` (no delta_stack for the rigid
     system), ``v_top``, and ``stroke_used`` for the LDS: the names and meaning of the FMUs.
-    The number of kinks crossed is ``result.attrs["events"]``. With ``until(frame) -> bool``,
-    checked every ``every`` seconds, the run ends at the first check that returns true.
+    The number of kinks crossed is ``result.attrs["events"]``. With ``until(columns) -> bool``,
+    checked every ``every`` seconds on the run so far as {name: NumPy array}, the run ends at the
+    first check that returns true.
     """
     import pandas as pd  # here: every run's parameter check builds a reference model, and needs no pandas
 
@@ -60,15 +61,13 @@ def solve(system, *, stop_time, parameters=None, output_interval=1e-3, rtol=RTOL
 
 def _integrate(system, model, stop_time, check, every, until, options, sample, rows):
     """From the start state to ``stop_time`` or the first true ``until``, kink by kink (:func:`integrate`)."""
-    import pandas as pd
-
     t, y, events = 0.0, model.start.copy(), 0
     sides = model.sides_at(t, y)
     while t < stop_time:
         t, y, sides, crossed = segment(system, model, t, min(check, stop_time, t + SLICE), y, sides, options, sample)
         events += crossed
         if t >= check and t < stop_time:
-            if until(pd.DataFrame(rows)):
+            if until({name: np.array([row[name] for row in rows]) for name in rows[0]}):
                 break
             check = min(check + every, stop_time)
     return events

@@ -31,9 +31,10 @@ def whole_revolutions(t, period):
 
 
 def cycles(frame, period, last=None):
-    """Index arrays of the whole revolutions in ``frame`` (each includes both its ends); ``last``:
-    only the last that many (a check of a running point reads no more)."""
-    t = frame["time"].to_numpy()
+    """Index arrays of the whole revolutions in ``frame`` (a DataFrame or {name: array}; each
+    includes both its ends); ``last``: only the last that many (a check of a running point reads
+    no more)."""
+    t = np.asarray(frame["time"])
     count = whole_revolutions(t, period)
     edges = np.arange(0 if last is None else max(count - last, 0), count + 1) * period
     starts = np.searchsorted(t, edges[:-1] - 1e-9 * period, side="left")
@@ -61,7 +62,7 @@ def settled_time(frame, period, persist, latest=False):
     has less than ``SETTLE`` of the amplitude left to change; NaN if there is none. ``persist``:
     :func:`persistence` of the system's modes at this period. ``latest``: judge only the last
     revolutions (a run checked every revolution stops at the first that settles)."""
-    x, t = frame["x_top"].to_numpy(), frame["time"].to_numpy()
+    x, t = np.asarray(frame["x_top"]), np.asarray(frame["time"])
     revolutions = cycles(frame, period, CYCLES_SETTLED + 1 if latest else None)
     skipped = whole_revolutions(t, period) - len(revolutions)  # revolutions[k] is the run's skipped + k
     first = max(1, len(revolutions) - CYCLES_SETTLED) if latest else 1

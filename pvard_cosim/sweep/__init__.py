@@ -29,13 +29,15 @@ from ..progress import bar as progress_bar
 from ..parameters import MAX_ROWS, check_grid, check_points, check_system, check_time, shown
 from ..reference.systems import DEFAULTS, make, start_names
 from ..travel import OutsideTravel, strokes_of
-from .metrics import CYCLES_SETTLED, METRICS, persistence, settled_time, steady_state
+from .metrics import CYCLES_SETTLED, METRICS, persistence, settled_time, stalled, steady_state
 from .duty import disc_duty
 from .store import FLAGS, Store, key, made_by
 
 ENGINES = SWEEP
 STARTS = ("periodic", "rest")  # on the linearised periodic response, or at static equilibrium
-MAX_TIME = 40.0  # s, or the revolutions the settle rule needs: a point not settled by then is unsettled
+# s, or the revolutions the settle rule needs: a point not settled by then is unsettled (one whose
+# transient measurably cannot settle by then stops sooner: metrics.stalled)
+MAX_TIME = 40.0
 STATIC_TIME = 1.0  # s: an unexcited point stays at its static equilibrium; this long shows it
 CHECK_EVERY = 0.1  # s of simulated time between two checks of the settle rule, at most (whole revolutions)
 MAX_POINTS = 1_000_000  # a larger grid is split by the user: its points alone take gigabytes
@@ -58,7 +60,8 @@ def points_of(system, grid, base=None):
 
 
 def simulate_point(system, point, master=MASTER, step=None, engine="cosimulation", start="periodic", replace=None):
-    """One point run until periodic steady state (or ``MAX_TIME``): its metrics and grid values.
+    """One point run until periodic steady state (or ``MAX_TIME``, or until it cannot settle by
+    then: :func:`~pvard_cosim.sweep.metrics.stalled`): its metrics and grid values.
     Excited, it starts on the linearised periodic response (``start="periodic"``) and is sampled
     at a whole number (>= ``SAMPLES``) of points per revolution, no coarser than ``step``. A run
     that fails (the co-simulation diverged, an FMU refused a step) gives a row with the message in
@@ -83,7 +86,8 @@ def simulate_point(system, point, master=MASTER, step=None, engine="cosimulation
             # per revolution made the run's cost grow with its square (270 s for a point)
             every = period * max(1, math.floor(CHECK_EVERY / period))
             options = dict(stop_time=max(longest, (CYCLES_SETTLED + 1) * period), every=every,
-                           until=lambda frame: not math.isnan(settled_time(frame, period, persist, latest=True)))
+                           until=lambda frame: not math.isnan(settled_time(frame, period, persist, latest=True))
+                           or stalled(frame, period, persist, longest))
             # on the periodic orbit the rock is already in full motion: no ramp (unless asked for)
             begin = {"ramp": 0.0, **point, **periodic_start(system, point)} if start == "periodic" else {}
         else:

@@ -17,6 +17,14 @@ import numpy as np
 
 SETTLE = 2e-3  # what the transient may still change, relative to the amplitude
 CYCLES_SETTLED = 2  # ... for this many successive revolutions
+# A running point that cannot settle in time stops as unsettled once its run is STALL_FROM of the
+# longest run: the largest change over a revolution in the last quarter of the run against that in
+# the quarter before gives the transient's decay rate, and a rate that does not bring the change
+# below the settle rule by STALL_BEYOND times the longest run will not settle in it (an impacting
+# flat stack, a locked or chaotic response, a multiplier near -1). The slowest points that settle
+# in the study took 27 s of 40; a transient that jumps to another orbit first grows (one near a
+# fold peaked at 9 s and settled at 22 s): not judged before 15 s.
+STALL_FROM, STALL_BEYOND = 0.375, 1.5
 from ..master.energy import ENERGY_TOLERANCE, share_of  # per steady revolution here
 from ..travel import outside
 from .duty import DUTY
@@ -75,6 +83,28 @@ def settled_time(frame, period, persist, latest=False):
         if below >= CYCLES_SETTLED:
             return (skipped + k + 1) * period
     return math.nan
+
+
+def stalled(frame, period, persist, longest):
+    """Whether a running point's transient, at the rate it decayed over the second half of its
+    run so far, cannot meet the settle rule (:func:`settled_time`) by ``STALL_BEYOND`` x
+    ``longest`` seconds (judged from ``STALL_FROM`` x ``longest`` on)."""
+    x, t = np.asarray(frame["x_top"]), np.asarray(frame["time"])
+    now = t[-1]
+    if now < STALL_FROM * longest or now < 4 * period:
+        return False
+    tail = np.searchsorted(t, now / 2)
+    change = np.abs(x[tail:] - np.interp(t[tail:] - period, t, x))
+    middle = np.searchsorted(t[tail:], 0.75 * now)
+    before, latest = np.max(change[:middle]), np.max(change[middle:])
+    last = t >= now - period
+    threshold = SETTLE * persist * max(np.ptp(x[last]) / 2, 1e-15)
+    if latest < threshold:
+        return False
+    if latest >= before:
+        return True
+    rate = math.log(before / latest) / (now / 4)  # per second
+    return now + math.log(latest / threshold) / rate > STALL_BEYOND * longest
 
 
 def steady_state(frame, rpm, amplitude, flat_at, travel, persist=1.0):

@@ -262,11 +262,12 @@ def worst_case(system, setting, rpm, hours, tolerances, bound=0.0, row=None):
 def _worst_case(system, setting, rpm, hours, tolerances, bound=0.0):
     """The lowest index of the stable orbits over the tolerance box of (``setting``, ``rpm``),
     and the tightest margin and where; zero where an orbit in the box breaks a constraint, two
-    stable orbits coexist, or an orbit cannot be found. Two single orbits screen first: the
-    largest response in the box (damping low, amplitude high, at the speed nearest resonance)
-    breaking a constraint is a zero; the smallest (damping high, amplitude low, farthest from
-    resonance) bounds the worst case from above, so a box that cannot beat ``bound`` (the best
-    found) is not followed further. Run in a sweep worker."""
+    stable orbits coexist, or an orbit cannot be found. Two single runs (the system FMU from the
+    linearised orbit until it settles) screen first: the largest response in the box (damping
+    low, amplitude high, at the speed nearest resonance) breaking a constraint is a zero; the
+    smallest (damping high, amplitude low, farthest from resonance) bounds the worst case from
+    above, so a box that cannot beat ``bound`` (the best found) is not followed further. Run in
+    a sweep worker."""
     interval = (rpm * (1 - tolerances["rpm"]), rpm * (1 + tolerances["rpm"]))
     largest, smallest = _corner(setting, tolerances, -1, +1), _corner(setting, tolerances, +1, -1)
     natural = float(modes(system, largest[0])["rpm"].iloc[0])
@@ -320,17 +321,13 @@ def _corner(setting, tolerances, zeta_side, amplitude_side):
 
 
 def _orbit_row(system, parameters, rpm, hours):
-    """The index row of the orbit at ``rpm`` that runs from the linearised one reach, or None
-    where that orbit is unstable (the rig does not stay on it: it says nothing of the box)."""
-    from .orbits import period_map
-    from .orbits.response import first_orbit, orbit_metrics
-
-    pmap = period_map(system, parameters)
-    orbit = first_orbit(pmap, system, pmap.parameters, rpm)
-    if not orbit.stable:
+    """The index row of the orbit at ``rpm`` that a run from the linearised one reaches (the
+    system FMU, to the sweep's settle rule: a stable orbit, the one a rig starting there sees), or
+    None where the run does not settle (it says nothing of the box). A run costs a third of
+    shooting for the orbit and measuring its stability."""
+    row = sweep.simulate_point(system, {**parameters, "rpm": rpm}, engine="fmu")
+    if not row["converged"]:
         return None
-    row = {**parameters, "rpm": rpm, **orbit_metrics(system, {**parameters, "rpm": rpm}, pmap, orbit),
-           "converged": True, "error": ""}
     return index_of(system, pd.DataFrame([row]), hours).iloc[0]
 
 

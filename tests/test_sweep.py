@@ -1,6 +1,7 @@
 """Sweeps: refusal before work, a real Dask LocalCluster, interrupt and resume, the physics
 trends of the study, and co-simulated against reference sweeps."""
 
+import os
 import signal
 import subprocess
 import sys
@@ -149,6 +150,22 @@ def test_a_run_that_cannot_settle_in_time_is_stopped_as_unsettled_and_one_that_c
         judged = verdicts(never, longest)
         first = judged.index(True)
         assert (first + 1) * period == pytest.approx(STALL_FROM * longest, abs=period)
+
+
+def test_a_group_answered_by_a_row_runs_no_more_of_its_points(tmp_path, monkeypatch):
+    # one worker, so the order is the stream's: each group's first row answers it, the rest of
+    # the group is not run; stored rows answer their groups in a rerun, which then runs nothing
+    monkeypatch.setattr(os, "cpu_count", lambda: 1)
+    points = [{"zeta": zeta, "amplitude": a, "rpm": 0.0} for zeta in (0.15, 0.3) for a in (1e-4, 2e-4, 3e-4)]
+    store = tmp_path / "groups.csv"
+    enough = (lambda p: p["zeta"], lambda row: True)
+    table = sweep.run_points("CompliantSDS", points, store=store, progress=False, bistable=False, enough=enough)
+    assert sorted(zip(table["zeta"], table["amplitude"])) == [(0.15, 1e-4), (0.3, 1e-4)]
+    again = sweep.run_points("CompliantSDS", points, store=store, progress=False, bistable=False, enough=enough)
+    assert len(again) == 2 and len(pd.read_csv(store)) == 2
+    never = sweep.run_points("CompliantSDS", points, progress=False, bistable=False,
+                             enough=(lambda p: p["zeta"], lambda row: False))
+    assert len(never) == len(points)
 
 
 def test_a_periodic_start_reaches_the_steady_state_of_a_long_run_from_rest_sooner():

@@ -36,10 +36,9 @@ AMPLITUDES = (0.5e-3, 2.5e-3)  # searched between
 # speed lay between 0.977 and 1.019 of it (measured over 0.90-1.02, which cut the 1.019 off)
 WINDOW = (0.96, 1.04)
 SPEED_STEP = 2.0       # rpm
-# a setting's speeds run nearest the natural frequency first, the nearest alone, then CHUNK at a
-# time: its first flat run answers "flat", and those (impacting orbits that never settle) are the
-# slowest of all; above the threshold the nearest speed is flat (Figure 34's grid, measured)
-CHUNK = 4
+# a setting's speeds run nearest the natural frequency first: its first flat run answers "flat",
+# and those (impacting orbits that never settle) are the slowest of all; above the threshold the
+# nearest speed is flat (Figure 34's grid, measured)
 QUICK_SPEED_STEP, QUICK_AMPLITUDE_STEP = 30.0, 0.5e-3
 
 
@@ -159,25 +158,20 @@ def flat_amplitudes(context, plates_tried):
     store = context.out / "readings_flat.csv"
 
     def flat_at(pairs):
-        """Whether the stack goes flat at any of its speeds, per (setting, amplitude index): the
-        nearest speed first, then ``CHUNK`` of each pair at a time, all pairs' in one sweep; a
-        pair ends at its first flat run."""
-        flat, failed = [False] * len(pairs), [False] * len(pairs)
-        most = max((len(s["speeds"]) for s, _ in pairs), default=0)
-        for chunk in [slice(0, 1)] + [slice(a, a + CHUNK) for a in range(1, most, CHUNK)]:
-            open_ = [i for i, (s, _) in enumerate(pairs) if not flat[i] and chunk.start < len(s["speeds"])]
-            if not open_:
-                break
-            points = [{"I": 20, "J": 1, "plates": s["plates"], "zeta": s["zeta"], "amplitude": float(grid[k]), "rpm": r}
-                      for s, k in (pairs[i] for i in open_) for r in s["speeds"][chunk]]
-            table = sweep.run_points(SYSTEM, points, store=store, scheduler=context.scheduler,
-                                     progress=context.progress, bistable=False)
-            for i in open_:
-                s, k = pairs[i]
-                rows = table[np.isclose(table["zeta"], s["zeta"]) & (table["plates"] == s["plates"])
-                             & np.isclose(table["amplitude"], grid[k])]
-                flat[i] = bool(rows["flat"].astype(bool).any())
-                failed[i] = failed[i] or bool(sweep.failed(rows).any())
+        """Whether the stack goes flat at any of its speeds, per (setting, amplitude index): all
+        pairs' speeds in one stream, nearest the natural frequency first and the pairs in turn;
+        a pair ends at its first flat run."""
+        points = [{"I": 20, "J": 1, "plates": s["plates"], "zeta": s["zeta"], "amplitude": float(grid[k]), "rpm": r}
+                  for rank in range(max((len(s["speeds"]) for s, _ in pairs), default=0))
+                  for s, k in pairs if rank < len(s["speeds"]) for r in [s["speeds"][rank]]]
+        table = sweep.run_points(SYSTEM, points, store=store, scheduler=context.scheduler, progress=context.progress,
+                                 bistable=False, enough=(_pair, lambda row: bool(row["flat"])))
+        flat, failed = [], []
+        for s, k in pairs:
+            rows = table[np.isclose(table["zeta"], s["zeta"]) & (table["plates"] == s["plates"])
+                         & np.isclose(table["amplitude"], grid[k])]
+            flat.append(bool(rows["flat"].astype(bool).any()))
+            failed.append(bool(sweep.failed(rows).any()))
         for (s, k), is_flat, has_failed in zip(pairs, flat, failed):
             if not is_flat and has_failed:  # counted not flat, and said so
                 s.setdefault("failed", []).append(float(grid[k]))
@@ -215,6 +209,11 @@ def flat_amplitudes(context, plates_tried):
                   "high": None if s["hi"] is None else float(grid[s["hi"]]), "zeta": s["zeta"],
                   "failed": s.get("failed", [])}
             for key, s in settings.items()}
+
+
+def _pair(point):
+    """The flat search's (setting, amplitude) a point belongs to."""
+    return point["plates"], point["zeta"], point["amplitude"]
 
 
 def claims(context, report, done):

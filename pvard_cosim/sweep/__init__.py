@@ -187,8 +187,12 @@ def run(system, grid, *, base=None, master=MASTER, step=None, engine="cosimulati
 
 
 def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation", start="periodic", scheduler=None,
-               store=None, progress=True, bistable=True, replace=None):
-    """As :func:`run`, for a list of points (each a dict of parameter values) instead of a grid."""
+               store=None, progress=True, bistable=True, replace=None, enough=None):
+    """As :func:`run`, for a list of points (each a dict of parameter values) instead of a grid.
+    ``enough=(group, test)``: ``group(point)`` names a point's group and ``test(row)`` whether a
+    row answers its group; the points then run in the order given, one per worker at a time, and
+    a group's points not started when one of its rows (or a stored one) passes are not run (the
+    table holds the rows run or stored)."""
     from ..master.algorithms import master_class
 
     master_class(master)
@@ -240,13 +244,30 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
     try:
         calls = [(system, p, master, step, engine, start, replace) for p in todo]
         with Workers(scheduler) as workers:  # a Ctrl-C anywhere in the loop ends them
-            for call, row in workers.run(simulate_point, calls):
+            if enough is None:
+                running, answered = workers.run(simulate_point, calls), None
+            else:
+                group, test = enough
+                stored = results.load().set_index("point_key") if results and done else None
+                answered = {group(p) for p in points if key(p) in done and test(stored.loc[key(p)])}
+                queue = iter(calls)
+
+                def supply():  # the next point of a group not answered yet; the others leave the count
+                    for call in queue:
+                        if group(call[1]) not in answered:
+                            return call
+                        bar.total -= 1
+                    return None
+                running = workers.stream(simulate_point, supply)
+            for call, row in running:
                 if isinstance(row, BaseException):  # the worker itself died: not a result, so not stored
                     lost.append((call[1], row))
                     continue
                 if results:
                     results.add(row)
                 rows.append(row)
+                if answered is not None and test(row):
+                    answered.add(group(call[1]))
                 bar.update(1)
     except KeyboardInterrupt:
         bar.close()

@@ -262,7 +262,10 @@ FIGURE_33_LIGHTEST = {"I": 20, "J": 1, "plates": 0, "zeta": 0.05, "amplitude": 0
 
 def test_a_sweep_row_inside_a_folded_band_says_another_stable_orbit_coexists(tmp_path, monkeypatch):
     # Figure 33's lightest curve folds between ~256 and ~283 rpm (tests/test_orbits.py finds the
-    # same kind of band on Figure 34): a run from the linearised start lands on the lower orbit
+    # same kind of band on Figure 34): a run from the linearised start lands on the lower orbit.
+    # The setting is followed beside the points, as its last point completes: nothing is left for
+    # the judgement after them (it would follow through Workers.run)
+    monkeypatch.setattr(sweep.Workers, "run", lambda self, function, calls: iter(()) if not calls else 1 / 0)
     store = tmp_path / "figure33.csv"
     table = sweep.run("CompliantSDS", {"rpm": [240.0, 266.0, 290.0]}, base=FIGURE_33_LIGHTEST, store=store,
                       progress=False)
@@ -276,7 +279,7 @@ def test_a_sweep_row_inside_a_folded_band_says_another_stable_orbit_coexists(tmp
     assert sorted(f["kind"] for f in followed["folds"]) == ["fold", "fold"]
     # resumed, the setting is not followed again: its orbits are kept beside the store
     assert store.with_name(store.name + ".orbits.json").exists()
-    monkeypatch.setattr(sweep.Workers, "run", lambda self, function, calls: iter(()) if not calls else 1 / 0)
+    monkeypatch.setattr(sweep.Workers, "stream", lambda self, function, supply: iter(()) if supply() is None else 1 / 0)
     again = sweep.run("CompliantSDS", {"rpm": [240.0, 266.0, 290.0]}, base=FIGURE_33_LIGHTEST, store=store,
                       progress=False)
     pd.testing.assert_series_equal(again["other_amplitude"], table["other_amplitude"])

@@ -243,9 +243,20 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
     bar = progress_bar(len(points), len(points) - len(todo), progress)
     try:
         calls = [(system, p, master, step, engine, start, replace) for p in todo]
+        if bistable:
+            from . import bistable as judging
+        # settings followed as their points complete, where every point names the same parameters
+        follow = bistable and bistable != "screen" and enough is None and "rpm" in names \
+            and all(len(p) == len(names) for p in points)
+        curves = judging.Curves(Path(store) if store else None) if follow else None
         with Workers(scheduler) as workers:  # a Ctrl-C anywhere in the loop ends them
-            if enough is None:
-                running, answered = workers.run(simulate_point, calls), None
+            answered = None
+            if follow:
+                stored = results.load() if results and done else pd.DataFrame()
+                stored = stored[stored["point_key"].isin({key(p) for p in points})] if len(stored) else stored
+                running = judging.alongside(workers, system, calls, names, stored, curves)
+            elif enough is None:
+                running = workers.run(simulate_point, calls)
             else:
                 group, test = enough
                 stored = results.load().set_index("point_key") if results and done else None
@@ -283,10 +294,8 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
         raise RuntimeError(f"{len(lost)} of {len(todo)} points were not run: their worker process died "
                            f"({type(why).__name__}: {why}; first at {point}){where}")
     if bistable and not table.empty:
-        from .bistable import judge
-
-        table = judge(system, table, names, scheduler, Path(store) if store else None, progress,
-                      follow=bistable != "screen")
+        table = judging.judge(system, table, names, scheduler, Path(store) if store else None, progress,
+                              follow=bistable != "screen", curves=curves)
         if results:
             results.judged(table)
     return table
@@ -367,9 +376,9 @@ class Workers:
                 yield of[future.key], died
 
     def stream(self, function, supply):
-        """``(call, function(*call))`` as they complete, one call in flight per worker: each time
-        one completes ``supply()`` gives the next call (None: none), so that it can depend on
-        the results so far (a bound)."""
+        """``(call, function(*call))`` as they complete, one call in flight per worker (per thread
+        of a Dask cluster): each time one completes ``supply()`` gives the next call (None:
+        none), so that it can depend on the results so far (a bound)."""
         width = os.cpu_count() or 1
         if self.scheduler is None:
             if self.pool is None:
@@ -378,6 +387,7 @@ class Workers:
         else:
             if self.client is None:
                 self._connect()
+            width = max(1, sum(self.client.nthreads().values()))  # one call per thread of the cluster
             submit = lambda call: self.client.submit(function, *call, pure=False)
         pending = {}
         for _ in range(width):

@@ -52,15 +52,20 @@ def _plain(value):
 def may_fold(system, setting, rows):
     """Whether the setting's response can reach a kink: a row touched one, or the linearised
     response at the natural frequency comes within ``REACH`` of one."""
-    if any(_touches(system, setting, row) for _, row in rows.iterrows()):
-        return True
+    return any(_touches(system, setting, row) for _, row in rows.iterrows()) or reach(system, setting) >= REACH
+
+
+def reach(system, setting):
+    """How far the linearised response at the natural frequency swings the stack, of the way to
+    its nearer kink (lift-off or flat); 0 without a stack."""
     rpm = float(modes(system, setting)["rpm"].iloc[0])
     model = make(system, {**setting, "rpm": rpm})
     if not hasattr(model, "stack"):
-        return False
+        return 0.0
     response = linear_response(system, {**setting, "rpm": rpm})
     swing = float(abs(response[0] - response[1]))  # of the stack's compression: top minus lower body
-    return swing >= REACH * min(model.delta0, model.stack.stroke - model.delta0)
+    room = min(model.delta0, model.stack.stroke - model.delta0)
+    return swing / room if room > 0 else math.inf
 
 
 def _touches(system, setting, row):
@@ -95,11 +100,74 @@ def analyse(system, setting, window):
             "error": ""}
 
 
-def judge(system, table, names=None, scheduler=None, store=None, progress=False, follow=True):
+def covers(known, window):
+    """Whether an analysis (a :class:`Curves` result) followed the setting over ``window``."""
+    return bool(known and "covered" in known and not known.get("error")
+                and known["window"][0] <= window[0] and window[1] <= known["window"][1])
+
+
+def to_follow(system, setting, rows, curves):
+    """The window to follow a setting over, given all its ``rows``, or None: it cannot fold, has
+    no excited row, or ``curves`` holds its analysis (what :func:`judge` would run for it)."""
+    if not (rows["rpm"] > 0).any() or not may_fold(system, setting, rows):
+        return None
+    window = window_of(system, setting, rows)
+    return None if covers(curves.results.get(key(setting)), window) else window
+
+
+def alongside(workers, system, calls, names, stored, curves):
+    """The sweep's ``calls`` (of :func:`~pvard_cosim.sweep.simulate_point`) as ``(call, row)`` as
+    they complete, while each setting whose rows are all in (``stored``: the rows already kept)
+    and that may fold is followed in speed in the same workers, its analysis added to ``curves``:
+    one setting's continuation runs beside the others' points instead of after all of them (what
+    is left, a setting none of whose points ran here, :func:`judge` follows). The settings
+    likeliest to fold (their linearised reach) run first."""
+    def setting_of(point):
+        return {n: point[n] for n in names if n != "rpm"}
+
+    tokens = [key(setting_of(call[1])) for call in calls]
+    rows = {}  # token -> the setting's rows so far
+    for row in stored.to_dict("records"):
+        rows.setdefault(key(setting_of(row)), []).append(row)
+    pending = {token: tokens.count(token) for token in set(tokens)}
+    settings = dict(zip(tokens, (setting_of(call[1]) for call in calls)))
+    likeliest = {token: reach(system, setting) for token, setting in settings.items()}
+    points = [call for _, call in sorted(zip(tokens, calls), key=lambda pair: -likeliest[pair[0]])]
+    follows = []  # settings ready to follow: before the next point
+
+    def supply():
+        return ("curve", follows.pop(0)) if follows else ("point", points.pop(0)) if points else None
+
+    for (kind, call), result in workers.stream(task, supply):
+        if kind == "curve":
+            if isinstance(result, BaseException):
+                result = {"segments": [], "folds": [], "covered": [], "error": f"the worker died: {result}"}
+            curves.add(key(call[1]), {**result, "window": list(call[2])})
+            continue
+        yield call, result
+        token = key(setting_of(call[1]))
+        pending[token] -= 1
+        if not isinstance(result, BaseException):
+            rows.setdefault(token, []).append(result)
+            window = to_follow(system, setting_of(call[1]), pd.DataFrame(rows[token]), curves) \
+                if pending[token] == 0 else None
+            if window is not None:
+                follows.append((system, setting_of(call[1]), window))
+
+
+def task(kind, call):
+    """A sweep worker's call: a point (:func:`~pvard_cosim.sweep.simulate_point`) or a setting to follow (:func:`analyse`)."""
+    from . import simulate_point
+
+    return simulate_point(*call) if kind == "point" else analyse(*call)
+
+
+def judge(system, table, names=None, scheduler=None, store=None, progress=False, follow=True, curves=None):
     """``table`` (a sweep's rows) with ``bistable`` (True, False, or NA where the continuation
     failed) and ``other_amplitude``; ``attrs["bistable"]``: per setting followed, its folds.
     ``names``: the sweep's parameters (default: the table's columns that are the system's).
-    ``follow=False``: a setting that may fold is not followed, its rows' ``bistable`` is NA."""
+    ``follow=False``: a setting that may fold is not followed, its rows' ``bistable`` is NA.
+    ``curves``: the analyses so far (default: those kept beside ``store``)."""
     from . import Workers
 
     if names is None:
@@ -107,19 +175,16 @@ def judge(system, table, names=None, scheduler=None, store=None, progress=False,
     if "rpm" not in table:  # a grid that does not sweep the speed runs at the default one
         table = table.assign(rpm=float(DEFAULTS[system]["rpm"]))
     settings = settings_of(table, names)
-    curves = Curves(store)
+    curves = Curves(store) if curves is None else curves
     calls, single = [], {}
     for token, (setting, indices) in settings.items():
         rows = table.loc[indices]
         if not (rows["rpm"] > 0).any():
             continue
-        known = curves.results.get(token)
         window = window_of(system, setting, rows) if may_fold(system, setting, rows) else None
-        valid = window is not None and known and "covered" in known and not known.get("error") \
-            and known["window"][0] <= window[0] and window[1] <= known["window"][1]
         if window is None:
             single[token] = {"segments": [], "folds": [], "error": "", "followed": False}
-        elif valid:
+        elif covers(curves.results.get(token), window):
             continue  # followed before: its result stands
         elif not follow:
             single[token] = {"segments": [], "folds": [], "error": NOT_FOLLOWED, "followed": False,

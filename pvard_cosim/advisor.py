@@ -322,11 +322,14 @@ def _corner(setting, tolerances, zeta_side, amplitude_side):
 
 def _orbit_row(system, parameters, rpm, hours):
     """The index row of the orbit at ``rpm`` that a run from the linearised one reaches (the
-    system FMU, to the sweep's settle rule: a stable orbit, the one a rig starting there sees), or
-    None where the run does not settle (it says nothing of the box). A run costs a third of
-    shooting for the orbit and measuring its stability."""
+    system FMU, to the sweep's settle rule: a stable orbit, the one a rig starting there sees;
+    one that fails a physical check, beyond the tool's travel, rated zero), or None where the run
+    does not settle (it says nothing of the box). A run that fails raises, as shooting did. A run
+    costs a third of shooting for the orbit and measuring its stability."""
     row = sweep.simulate_point(system, {**parameters, "rpm": rpm}, engine="fmu")
-    if not row["converged"]:
+    if math.isnan(row["x_top_amplitude"]):
+        raise RuntimeError(row["error"])
+    if math.isnan(row["settled_time"]):
         return None
     return index_of(system, pd.DataFrame([row]), hours).iloc[0]
 

@@ -168,6 +168,23 @@ def test_a_group_answered_by_a_row_runs_no_more_of_its_points(tmp_path, monkeypa
     assert len(never) == len(points)
 
 
+def _dies_at_two(x):
+    if x == 2:
+        os._exit(3)  # the worker process itself dies
+    time.sleep(0.1)
+    return x
+
+
+def test_a_worker_that_dies_in_a_stream_leaves_every_call_answered():
+    # the pool takes no call after a death: each later one is answered with it, none is lost,
+    # and the stream does not raise (the sweep then says which points were not run)
+    calls = iter([(x,) for x in range(6)])
+    with sweep.Workers(None) as workers:
+        answered = dict(workers.stream(_dies_at_two, lambda: next(calls, None)))
+    assert sorted(answered) == [(x,) for x in range(6)]
+    assert isinstance(answered[(2,)], BaseException) and isinstance(answered[(5,)], BaseException)
+
+
 def test_a_periodic_start_reaches_the_steady_state_of_a_long_run_from_rest_sooner():
     point = {"zeta": 0.15, "rpm": 200.0}
     rows = {start: sweep.simulate_point("CompliantSDS", point, start=start) for start in sweep.STARTS}

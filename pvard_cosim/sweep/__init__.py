@@ -387,24 +387,33 @@ class Workers:
         else:
             if self.client is None:
                 self._connect()
-            width = max(1, sum(self.client.nthreads().values()))  # one call per thread of the cluster
+            # one call per thread of the cluster (at least the local cores: workers may join later)
+            width = max(sum(self.client.nthreads().values()), os.cpu_count() or 1)
             submit = lambda call: self.client.submit(function, *call, pure=False)
-        pending = {}
+        pending, dead = {}, []
+
+        def launch():  # the next call in flight; once a worker died the pool takes none: each is dead
+            while (call := supply()) is not None:
+                try:
+                    pending[submit(call)] = call
+                    return
+                except BrokenProcessPool as died:
+                    dead.append((call, died))
+
         for _ in range(width):
-            call = supply()
-            if call is None:
-                break
-            pending[submit(call)] = call
-        while pending:
-            done = next(iter(_completed(pending, self.scheduler is None)))
-            call = pending.pop(done)
-            try:
-                yield call, done.result()
-            except Exception as died:  # the worker died (the calls catch their own failures)
-                yield call, died
-            following = supply()
-            if following is not None:
-                pending[submit(following)] = following
+            launch()
+        while pending or dead:
+            if dead:
+                call, result = dead.pop(0)
+            else:
+                done = next(iter(_completed(pending, self.scheduler is None)))
+                call = pending.pop(done)
+                try:
+                    result = done.result()
+                except Exception as died:  # the worker died (the calls catch their own failures)
+                    result = died
+            yield call, result
+            launch()
 
     def _connect(self):
         import logging

@@ -88,7 +88,10 @@ def settled_time(frame, period, persist, latest=False):
 def stalled(frame, period, persist, longest):
     """Whether a running point's transient, at the rate it decayed over the second half of its
     run so far, cannot meet the settle rule (:func:`settled_time`) by ``STALL_BEYOND`` x
-    ``longest`` seconds (judged from ``STALL_FROM`` x ``longest`` on)."""
+    ``longest`` seconds (judged from ``STALL_FROM`` x ``longest`` on). A heuristic, and it errs
+    towards "unsettled": a transient still growing then (leaving an unstable orbit late), or a
+    beat of two decaying modes slower than the quarters, is taken as not settling though it might
+    by ``longest``; none of the study's points was (every converged flag compared)."""
     x, t = np.asarray(frame["x_top"]), np.asarray(frame["time"])
     now = t[-1]
     if now < STALL_FROM * longest or now < 4 * period:
@@ -103,8 +106,9 @@ def stalled(frame, period, persist, longest):
         return False
     if latest >= before:
         return True
-    rate = math.log(before / latest) / (now / 4)  # per second
-    return now + math.log(latest / threshold) / rate > STALL_BEYOND * longest
+    rate = math.log(before / latest) / (now / 4)  # per second, between the quarters
+    # from the start of the last quarter (its largest change may lie there)
+    return 0.75 * now + math.log(latest / threshold) / rate > STALL_BEYOND * longest
 
 
 def steady_state(frame, rpm, amplitude, flat_at, travel, persist=1.0):

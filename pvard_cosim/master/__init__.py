@@ -99,7 +99,8 @@ def _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_t
         check_time("every", every)
     runner = kind(the_plan, step, tolerance, extrapolation, output_interval)
     columns_of = _columns(the_plan, runner)
-    times, records = runner.run(stop_time, until and (lambda t, r: until(columns_of(t, r))), every)
+    # until reads a copy of the times: the runner's buffer goes on being written
+    times, records = runner.run(stop_time, until and (lambda t, r: until(columns_of(t.copy(), r))), every)
     result = (_frame if as_frame else _structured)(columns_of(times, records))
     if runner.interrupted:
         raise Interrupted(f"{the_plan.system}: interrupted at t = {times[-1]:g} s of {stop_time:g} s", result)

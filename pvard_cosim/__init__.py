@@ -4,7 +4,7 @@ import importlib.util
 import sys
 from pathlib import Path
 
-__version__ = "0.1.1"
+__version__ = "0.1.0"
 
 
 def _map_from_a_source_checkout(name):

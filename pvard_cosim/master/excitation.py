@@ -36,7 +36,7 @@ def step_for(period, step, default, name="step"):
         return step
     if step is None:
         return default if default <= period / SAMPLES else sampling_step(period, default)
-    samples = period / step
+    samples = period / step * (1 + 1e-9)  # period / SAMPLES is SAMPLES samples, whatever its last bit
     if samples < FEWEST:
         raise ValueError(f"{name} = {step:g} s gives {samples:.3g} samples per period of the rock's excitation "
                          f"({period:.3g} s: 60 / rpm / lobes); at least {FEWEST} are needed, {SAMPLES} for an accurate "

@@ -377,8 +377,9 @@ class Workers:
 
     def stream(self, function, supply):
         """``(call, function(*call))`` as they complete, one call in flight per worker (per thread
-        of a Dask cluster): each time one completes ``supply()`` gives the next call (None:
-        none), so that it can depend on the results so far (a bound)."""
+        of a Dask cluster): each time one completes, ``supply()`` gives the next calls until every
+        worker has one (None: none now), so that they can depend on the results so far (a bound;
+        a result may make new calls: the caller handles it before the next are asked for)."""
         width = os.cpu_count() or 1
         if self.scheduler is None:
             if self.pool is None:
@@ -392,16 +393,14 @@ class Workers:
             submit = lambda call: self.client.submit(function, *call, pure=False)
         pending, dead = {}, []
 
-        def launch():  # the next call in flight; once a worker died the pool takes none: each is dead
-            while (call := supply()) is not None:
+        def launch():  # calls in flight up to the width; once a worker died the pool takes none: each is dead
+            while len(pending) < width and (call := supply()) is not None:
                 try:
                     pending[submit(call)] = call
-                    return
                 except BrokenProcessPool as died:
                     dead.append((call, died))
 
-        for _ in range(width):
-            launch()
+        launch()
         while pending or dead:
             if dead:
                 call, result = dead.pop(0)

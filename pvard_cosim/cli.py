@@ -5,6 +5,7 @@ import csv
 import os
 import signal
 import sys
+import warnings
 from pathlib import Path
 
 from . import spring_curves
@@ -193,17 +194,29 @@ def _system_or_ssp(text):
 
 def write_csv(result, path):
     """A DataFrame or a structured array (``as_frame=False``) as CSV, one header row of names:
-    written whole or not at all (a temporary file renamed)."""
+    written whole or not at all."""
+    def write(temporary):
+        if hasattr(result, "to_csv"):
+            result.to_csv(temporary, index=False)
+            return
+        with open(temporary, "w", newline="") as file:
+            rows = csv.writer(file)
+            rows.writerow(result.dtype.names)
+            rows.writerows(result.tolist())
+
+    _whole(path, write)
+
+
+def write_text(text, path):
+    _whole(path, lambda temporary: temporary.write_text(text))
+
+
+def _whole(path, write):
+    """``write(temporary)``, then the temporary file renamed to ``path``: a kill leaves the old file or the new."""
     path = Path(path)
     temporary = path.with_name(f".{path.name}.tmp")
     try:
-        if hasattr(result, "to_csv"):
-            result.to_csv(temporary, index=False)
-        else:
-            with open(temporary, "w", newline="") as file:
-                rows = csv.writer(file)
-                rows.writerow(result.dtype.names)
-                rows.writerows(result.tolist())
+        write(temporary)
         os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)
@@ -348,37 +361,46 @@ def _setting(text):
 
 
 def cmd_advise(args):
-    """The best tool settings for a speed range or a rig's speeds, judged at the rig's tolerances."""
+    """The tool settings to use on a rig, at its speeds (or those asked for), judged over the
+    rig's tolerances and the stack's friction; the folder keeps the runs, so a rerun resumes."""
     from . import plots  # matplotlib, loaded only by a verb that draws
-    from .advisor import DEFINITION, SETTINGS, advise
+    from .advisor import DEFINITION, advise
 
     out = writable_folder(args.out)
     settings = dict(args.setting or [])
-    table = advise(args.system, rpm=tuple(args.rpm), speeds=args.speeds, hours=args.hours, amplitude=args.amplitude,
-                   settings=settings, mu=args.mu, rpm_tolerance=args.rpm_tolerance,
-                   zeta_tolerance=args.zeta_tolerance, amplitude_tolerance=args.amplitude_tolerance,
-                   scheduler=args.scheduler, progress=True)
-    names = list({**SETTINGS[args.system], **settings})
-    counts = table.attrs
-    where = (f"the rig's speeds {', '.join(f'{v:g}' for v in args.speeds)} rpm" if args.speeds
-             else f"{args.rpm[0]:g}-{args.rpm[1]:g} rpm")
-    print(f"{counts['settings']} settings: {counts['infeasible']} infeasible (the stack cannot carry the weight or "
-          f"does not fit), {counts['pruned']} pruned by the linearisation (resonance far from {where}), "
-          f"{counts['evaluated']} points co-simulated, {counts['judged']} judged at the rig's tolerances "
-          f"(rpm +-{args.rpm_tolerance:.0%}, zeta +-{args.zeta_tolerance:.0%}, "
-          f"amplitude +-{args.amplitude_tolerance:.0%}; friction mu_e = {args.mu[0]:g}, mu_s = {args.mu[1]:g})")
-    print(DEFINITION)
-    best = table.drop_duplicates(names).head(args.top).copy()
-    best["life"] = ["long life (fatigue resistant)" if long else f"{h:.4g} h" for h, long in
-                    zip(best["hours_to_failure"], best["long_life"].astype(bool))]
-    columns = names + ["rpm", "index", "worst_index", "worst_margin", "life", "worst_case"]
-    print(best[columns].to_string(index=False, float_format=lambda v: f"{v:.4g}", max_colwidth=90))
-    csv = out / f"advice_{args.system}.csv"
-    table.to_csv(csv, index=False)
+    table = advise(args.system, rpm=None if args.rpm is None else tuple(args.rpm), speeds=args.speeds,
+                   hours=args.hours, amplitude=args.amplitude, settings=settings, mu_range=tuple(args.mu_range),
+                   rpm_tolerance=args.rpm_tolerance, zeta_tolerance=args.zeta_tolerance,
+                   amplitude_tolerance=args.amplitude_tolerance, scheduler=args.scheduler, progress=True, store=out)
+    counts, names = table.attrs, table.attrs["names"]
+    rig = counts["rig"]
+    where = (f"the {rig['name']}'s speeds {' and '.join(f'{v:g}' for v in rig['speeds'])} rpm" if "speeds" in rig
+             else f"{rig['name']}, {rig['rpm'][0]:g}-{rig['rpm'][1]:g} rpm")
+    said = [verdict["text"] for verdict in counts["verdicts"]] + [
+        f"{counts['settings']} settings: {counts['infeasible']} infeasible (the stack cannot carry the weight or "
+        f"does not fit), {counts['pruned']} pruned by the linearisation (no resonance within reach of {where}), "
+        f"{counts['evaluated']} points co-simulated, {counts['screened']} boxes screened and {counts['followed']} "
+        f"followed ({_box_text(counts)}), {counts['neighbours']} neighbours tried.", DEFINITION + "."]
+    print("\n".join(said))
+    best = table.drop_duplicates(names + ["rpm"]).head(args.top).copy()
+    best["amplitude"] = best["amplitude"] * 1e3
+    columns = ["verdict", "disc", *names, "rpm", "rubber_damping", "stack_height", "index", "worst_index", "why"]
+    print(best[columns].rename(columns={"rubber_damping": "b [N s/m]", "stack_height": "stack [mm]"})
+          .to_string(index=False, float_format=lambda v: f"{v:.4g}", max_colwidth=100))
+    csv, verdicts = out / f"advice_{args.system}.csv", out / f"advice_{args.system}.md"
+    write_csv(table, csv)
+    write_text("".join(f"{line}\n\n" for line in said), verdicts)
     print(csv)
+    print(verdicts)
     print(plots.advice_figure(table, out / f"advice_{args.system}.png", names,
                               f"{args.system}: p-VARD index of the best settings, {where}, "
                               f"a = {args.amplitude * 1e3:g} mm, {args.hours:g} h required"))
+
+
+def _box_text(counts):
+    tolerances, mu = counts["tolerances"], counts["mu"]
+    return (f"rpm +-{tolerances['rpm']:.0%}, zeta +-{tolerances['zeta']:.0%}, amplitude +-{tolerances['amplitude']:.0%}, "
+            f"friction mu {mu[0]:g}-{mu[1]:g}")
 
 
 class Parser(argparse.ArgumentParser):
@@ -485,25 +507,27 @@ def build_parser():
     response.add_argument("--out", default="response")
     response.set_defaults(run=cmd_response)
 
-    advice = verbs.add_parser("advise", help="the best tool settings for a speed range (p-VARD index)")
+    advice = verbs.add_parser("advise", help="the tool settings to use on a rig (p-VARD index, over its tolerances)")
     advice.add_argument("system", choices=["CompliantSDS", "CompliantLDS"])
-    advice.add_argument("--rpm", type=float, nargs=2, default=(250.0, 350.0), metavar=("LOW", "HIGH"),
-                        help="the speed range to search (default 250 350)")
-    advice.add_argument("--speeds", type=float, nargs="+", metavar="RPM",
-                        help="a rig with fixed speeds instead of a range (the SDS: 300 600)")
+    advice.add_argument("--rpm", type=float, nargs=2, metavar=("LOW", "HIGH"),
+                        help="a speed range instead of the rig's speeds (default: the SDS's 300 and 600 rpm, the "
+                             "LDS's 1-1000 rpm)")
+    advice.add_argument("--speeds", type=float, nargs="+", metavar="RPM", help="fixed speeds instead of the rig's")
     advice.add_argument("--rpm-tolerance", type=float, default=0.03, help="the drive's speed regulation (default 0.03)")
     advice.add_argument("--zeta-tolerance", type=float, default=0.2, help="spread of the rubbers' damping (default 0.2)")
     advice.add_argument("--amplitude-tolerance", type=float, default=0.2,
                         help="spread of the rock's amplitude (default 0.2)")
-    advice.add_argument("--mu", type=_friction_pair, default=(0.1, 0.1), metavar="MU_E,MU_S",
-                        help="the stack's edge and surface friction (default 0.1,0.1: lubricated steel)")
+    advice.add_argument("--mu-range", type=float, nargs=2, default=(0.05, 0.15), metavar=("LOW", "HIGH"),
+                        help="the stack's friction coefficient, not measured for these discs (default 0.05 0.15)")
     advice.add_argument("--hours", type=float, default=100.0, help="fatigue life required (default 100 h)")
     advice.add_argument("--amplitude", type=float, default=0.5e-3, help="rock amplitude [m] (default 0.5e-3)")
     advice.add_argument("--setting", type=_setting, action="append", metavar="NAME=LOW:HIGH|V1,V2",
-                        help="what to search instead of the default (SDS: I=10:30 J=1:3 plates=0:6 zeta=0.05,0.15,0.5)")
-    advice.add_argument("--top", type=_count, default=10, help="settings printed (default 10)")
+                        help="what to search instead of the rig's parts (SDS: I=10:30 J=1:3 plates=0:6 "
+                             "zeta=0.05,0.15,0.5)")
+    advice.add_argument("--top", type=_count, default=10, help="rows printed (default 10)")
     advice.add_argument("--scheduler", help="as for sweep (default: a local process pool)")
-    advice.add_argument("--out", default="advice")
+    advice.add_argument("--out", default="advice", help="folder of the table, the figure and the runs kept for a "
+                                                        "rerun to resume (default advice)")
     advice.set_defaults(run=cmd_advise)
 
     study = verbs.add_parser("study", help="the main job: every report, into one folder")
@@ -588,11 +612,19 @@ def main(argv=None):
     # (a signal the caller ignores, as a job started in the background ignores Ctrl-C, stays ignored)
     before = {number: signal.signal(number, _stopped) for number in (signal.SIGINT, signal.SIGTERM)
               if signal.getsignal(number) is not signal.SIG_IGN}
+    shown, warnings.formatwarning = warnings.formatwarning, _warning
     try:
         return _main(argv)
     finally:  # a caller in the same process (a test) gets its own handlers back
+        warnings.formatwarning = shown
         for number, handler in before.items():
             signal.signal(number, handler)
+
+
+def _warning(message, category, filename, lineno, line=None):
+    """A warning as a user reads it: one line, without the source line that raised it (the
+    format, not the display, is replaced: a caller recording warnings still gets them)."""
+    return f"pvard-cosim: warning: {message}\n"
 
 
 def _main(argv):

@@ -197,34 +197,31 @@ def operating_map(table, path, system, x, y, ridge=None):
     return _save(fig, path)
 
 
-def advice_figure(table, path, names, title, top=5):
-    """The p-VARD index over rotary speed for the ``top`` best settings of an
-    :func:`~pvard_cosim.advisor.advise` table (one curve per setting of ``names``); points where
-    a constraint fails (index 0) are marked x; the worst case over the rig's tolerances, where a
-    point was judged, as a filled square with the speed tolerance as its bar."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.6))
-    best = table.drop_duplicates(names).head(top)
-    for _, setting in best.iterrows():
-        rows = table
-        for name in names:
-            rows = rows[rows[name] == setting[name]]
-        rows = rows.sort_values("rpm")
-        label = ", ".join(f"{n} = {setting[n]:g}" for n in names)
-        line, = ax.plot(rows["rpm"], rows["index"], "-o", ms=3, label=label)
-        zero = rows["index"] == 0
-        if zero.any():
-            ax.plot(rows["rpm"][zero], rows["index"][zero], "x", color=line.get_color(), ms=7)
-        judged = rows[rows["worst_index"].notna()] if "worst_index" in rows else rows.iloc[:0]
-        if len(judged):
-            spread = table.attrs.get("tolerances", {}).get("rpm", 0.0) * judged["rpm"]
-            ax.errorbar(judged["rpm"], judged["worst_index"], xerr=spread, fmt="s", color=line.get_color(), ms=6,
-                        capsize=3)
-    if "worst_index" in table and table["worst_index"].notna().any():
-        ax.plot([], [], "ks", label="worst case over the tolerances")
-    ax.set_xlabel(_label("rpm"))
-    ax.set_ylabel("p-VARD index (dynamic / static WOB)")
-    ax.set_title(_wrapped(title, 70))
-    ax.legend(fontsize="small")
+def advice_figure(table, path, names, title, top=6):
+    """An :func:`~pvard_cosim.advisor.advise` table: per rig speed (or for the rig's range) the
+    ``top`` best settings as bars, the nominal p-VARD index light, the worst case over the box
+    dark; a setting rejected at its box is marked x at its nominal index."""
+    rig = table.attrs.get("rig", {})
+    groups = [(f"{v:g} rpm", table["rpm"] == v) for v in rig["speeds"]] if "speeds" in rig else \
+        [(f"{rig['rpm'][0]:g}-{rig['rpm'][1]:g} rpm" if "rpm" in rig else "", table["rpm"].notna())]
+    fig, axes = plt.subplots(1, len(groups), figsize=(6.2 * len(groups), 0.5 * top + 2.2), squeeze=False)
+    for ax, (speed, inside) in zip(axes.flat, groups):
+        best = table[inside].drop_duplicates(names + ["rpm"]).head(top).iloc[::-1]
+        y = range(len(best))
+        labels = [", ".join(f"{n} {best[n].iloc[k]:g}" for n in names) + ("" if "speeds" in rig else
+                  f" @ {best['rpm'].iloc[k]:g} rpm") for k in y]
+        ax.barh(y, best["index"], color="tab:blue", alpha=0.35, label="nominal")
+        worst = best["worst_index"].where(best["worst_index"] > 0)
+        ax.barh(y, worst.fillna(0.0), color="tab:blue", label="worst over the box")
+        rejected = best["verdict"] == "rejected" if "verdict" in best else best["index"] < 0
+        ax.plot(best["index"][rejected], [k for k, r in zip(y, rejected) if r], "x", color="tab:red", ms=8,
+                label="rejected at its box")
+        ax.set_yticks(list(y), labels, fontsize="small")
+        ax.set_xlabel("p-VARD index (dynamic / static WOB)")
+        ax.set_title(speed)
+        ax.grid(alpha=0.3, axis="x")
+    axes.flat[0].legend(fontsize="small", loc="lower right")
+    fig.suptitle(_wrapped(title, 60 * len(groups)), fontsize="medium")
     return _save(fig, path)
 
 

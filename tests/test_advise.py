@@ -1,46 +1,79 @@
-"""The tool-setting advisor: the p-VARD index, its constraints, the search that ranks by it, and
-the worst case over the rig's tolerances that decides the recommendation."""
+"""The tool-setting advisor: the p-VARD index and its constraints, the rigs' speeds and parts,
+the search, and the worst case over the box (the rig's tolerances and the stack's friction) that
+decides the recommendation, re-checked by continuation on the system FMU and on the reference ODE."""
 
 import math
+import warnings
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from pvard_cosim import sweep
-from pvard_cosim.advisor import CONSTRAINTS, MU, TOLERANCES, WIDEN, advise, index_of
+from pvard_cosim.advisor import CONSTRAINTS, MU_RANGE, RIGS, TOLERANCES, Box, RigWarning, advise, index_of, recheck
+from pvard_cosim.advisor.search import REACH, Search
 from pvard_cosim.cli import main
+from pvard_cosim.interrupted import Interrupted
 from pvard_cosim.modes import modes
 from pvard_cosim.physics import weight_on_bit
+from pvard_cosim.reference.systems import make
 
 SMALL = {"I": [10, 20, 30], "J": [1, 2], "plates": [0, 4], "zeta": [0.15]}
+NAMES = list(SMALL)
+
+
+def values(row, names):
+    """The setting of a table's row as plain numbers (a row of mixed columns holds Python ones)."""
+    return {n: row[n].item() if hasattr(row[n], "item") else row[n] for n in names}
 
 
 @pytest.fixture(scope="module")
 def advice():
-    return advise("CompliantSDS", rpm=(250, 350), hours=100, settings=SMALL)
+    return advise("CompliantSDS", hours=100, settings=SMALL)
+
+
+@pytest.fixture(scope="module")
+def sds():
+    """The SDS's advice as a user gets it: every default (its rig, its parts, its box)."""
+    return advise("CompliantSDS")
+
+
+@pytest.fixture(scope="module")
+def lds():
+    """The LDS's advice over its whole speed range, on the part of its parts where it resonates
+    best (the default search's recommendation is among them: docs/advisor.md)."""
+    return advise("CompliantLDS", settings={"spring": [3], "I": [10, 15], "J": [2, 3], "wob": [5e3, 10e3],
+                                            "zeta": [0.05, 0.15]})
+
+
+def test_every_row_is_at_a_speed_of_the_rig_and_says_what_was_searched(advice):
+    assert set(advice["rpm"]) <= {300.0, 600.0} and not advice.empty
+    assert advice.attrs["rig"] == {"name": "SDS", "speeds": [300.0, 600.0]}
+    assert advice.attrs["mu"] == MU_RANGE and set(advice["mu_e"]) == {sum(MU_RANGE) / 2}  # nominal: the middle
 
 
 def test_every_setting_is_counted_once_infeasible_pruned_or_run(advice):
     counts = advice.attrs
     assert counts["settings"] == 12
-    run = advice.drop_duplicates(list(SMALL)).shape[0]
+    run = advice[~advice["neighbour"]].drop_duplicates(NAMES).shape[0]
     assert counts["infeasible"] + counts["pruned"] + run == counts["settings"]
 
 
-def test_pruned_settings_resonate_far_from_the_target_and_run_ones_near_it(advice):
-    run = {tuple(r) for r in advice[list(SMALL)].drop_duplicates().to_numpy()}
-    for I in SMALL["I"]:
-        for J in SMALL["J"]:
-            for plates in SMALL["plates"]:
-                setting = {"I": I, "J": J, "plates": plates, "zeta": 0.15}
-                try:
-                    mode = modes("CompliantSDS", setting).iloc[0]
-                except ValueError:  # the stack cannot carry the weight: infeasible
-                    continue
-                band = 2 * mode["zeta"] * mode["rpm"]
-                near = 250 * (1 - WIDEN) - band <= mode["rpm"] <= 350 * (1 + WIDEN) + band
-                assert ((I, J, plates, 0.15) in run) == near, (setting, mode["rpm"])
+def test_a_setting_runs_at_a_rig_speed_only_where_its_resonance_reaches_it(advice):
+    run = {(*key, rpm) for *key, rpm in advice[~advice["neighbour"]][NAMES + ["rpm"]].to_numpy().tolist()}
+    for values in np.array(np.meshgrid(*SMALL.values())).T.reshape(-1, len(SMALL)).tolist():
+        setting = dict(zip(NAMES, values))
+        try:
+            mode = modes("CompliantSDS", setting).iloc[0]
+        except ValueError:  # the stack cannot carry the weight: infeasible
+            continue
+        band = 2 * mode["zeta"] * mode["rpm"]
+        for speed in (300.0, 600.0):
+            near = mode["rpm"] * (1 - REACH) - band <= speed <= mode["rpm"] * (1 + REACH) + band
+            if near:  # (a speed that no setting reaches gets the nearest few: not the case here)
+                assert (*values, speed) in run, (setting, speed, mode["rpm"])
+            else:
+                assert (*values, speed) not in run, (setting, speed, mode["rpm"])
 
 
 def test_the_index_is_the_dynamic_over_the_static_weight_on_bit_or_zero_where_a_constraint_fails(advice):
@@ -48,13 +81,37 @@ def test_the_index_is_the_dynamic_over_the_static_weight_on_bit_or_zero_where_a_
     failed = advice[list(CONSTRAINTS)].any(axis=1) | ~advice["converged"].astype(bool)
     np.testing.assert_allclose(advice.loc[~failed, "index"], dynamic[~failed], rtol=1e-12)
     assert (advice.loc[failed, "index"] == 0).all()
-    # the margins say the same as the flags
+    # the margins say the same as the flags, in shares and in mm of stack travel
     assert ((advice["flat_margin"] <= 0) <= advice["flat"].astype(bool)).all()
     assert (advice["bit_contact_lost"] == (advice["bit_contact_margin"] <= 0)).all()
-    # best first: by the worst case over the tolerances, then by the nominal index
+    flat_at = advice["I"] * 0.048 * 25.4e-3  # I h, h = H - t of the 9712K86: 0.093 - 0.045 in
+    np.testing.assert_allclose(advice["flat_margin_mm"], (flat_at - advice["delta_stack_max"]) * 1e3, rtol=1e-9)
+    np.testing.assert_allclose(advice["lift_off_margin_mm"], advice["delta_stack_min"] * 1e3, rtol=1e-12)
+    # the judged never above their nominal index
     judged = advice["worst_index"].notna()
-    assert advice.loc[judged, "worst_index"].is_monotonic_decreasing and judged.iloc[0]
-    assert (advice.loc[judged, "worst_index"] <= advice.loc[judged, "index"] + 1e-12).all()  # never above nominal
+    assert (advice.loc[judged, "worst_index"] <= advice.loc[judged, "index"] + 1e-12).all()
+
+
+def test_the_rows_come_survivors_first_then_the_rest_each_with_why(advice):
+    ranks = advice["verdict"].map({"recommended": 0, "survives": 1, "bounded": 2, "not judged": 3, "rejected": 4})
+    assert ranks.is_monotonic_increasing and ranks.notna().all()
+    recommended = advice[advice["verdict"] == "recommended"]
+    assert set(recommended["rpm"]) <= {300.0, 600.0} and len(recommended) == recommended["rpm"].nunique()
+    for _, row in recommended.iterrows():  # the best worst case at its speed
+        same = advice[advice["rpm"] == row["rpm"]]
+        assert row["worst_index"] == same["worst_index"].max() > 0
+    assert (advice.loc[advice["verdict"] != "recommended", "why"].str.len() > 0).all()
+
+
+def test_each_row_names_the_parts_its_setting_means_on_the_rig(advice):
+    row = advice.iloc[0]
+    assert row["disc"] == "9712K86" and row["rubbers"] == 3
+    # eq. xii: b = 2 zeta sqrt(k m) per rubber, k the stack's tangent stiffness at rest, m the top mass
+    model = make("CompliantSDS", values(row, NAMES))
+    k = float(model.stack.tangent_stiffness(model.delta0, 0.0))
+    assert row["rubber_damping"] == pytest.approx(2 * row["zeta"] * math.sqrt(k * weight_on_bit(row["plates"]) / 9.80665))
+    # the stack's free height: I groups of J nested discs, I (h + J t); 9712K86: h = 1.22 mm, t = 1.14 mm
+    assert row["stack_height"] == pytest.approx(row["I"] * (0.048 + row["J"] * 0.045) * 25.4, rel=1e-9)
 
 
 def test_the_static_wob_is_the_weight_of_everything_above_the_bit(advice):
@@ -63,15 +120,6 @@ def test_the_static_wob_is_the_weight_of_everything_above_the_bit(advice):
     ran = advice[advice["converged"].astype(bool) & (advice["error"].fillna("") == "")]
     below = ran["F_bit_mean"] - ran["plates"].map(weight_on_bit)
     assert below.min() > 0 and np.ptp(below) < 1e-3 * ran["F_bit_mean"].min()
-
-
-def test_the_nominally_best_setting_resonates_inside_the_target_range(advice):
-    best = advice.loc[advice["index"].idxmax()]
-    mode = modes("CompliantSDS", {n: best[n] for n in SMALL}).iloc[0]
-    assert best["index"] > 0 and 250 <= mode["rpm"] <= 350
-    # and its index beats the same setting's at the ends of the range (it is a resonance)
-    same = advice[(advice[list(SMALL)] == best[list(SMALL)]).all(axis=1)]
-    assert best["index"] > same.loc[same["rpm"].isin([250.0, 350.0]), "index"].max()
 
 
 def test_a_fatigue_life_below_the_hours_required_zeroes_the_index():
@@ -86,24 +134,9 @@ def test_a_fatigue_life_below_the_hours_required_zeroes_the_index():
     assert enough["index"].iloc[0] == pytest.approx(600.0 / 900.0)
 
 
-def test_bad_requests_are_refused():
-    with pytest.raises(ValueError, match=r"rpm = \(350, 250\) must be a range 0 < low < high"):
-        advise("CompliantSDS", rpm=(350, 250))
-    with pytest.raises(ValueError, match=r"advise: system 'RigidSDS' is not one of CompliantSDS, CompliantLDS"):
-        advise("RigidSDS")
-    with pytest.raises(ValueError, match=r"hours = -1 must be a finite number of hours > 0"):
-        advise("CompliantSDS", hours=-1)
-
-
-def test_the_command_prints_the_ranking_and_writes_the_table_and_figure(tmp_path, capsys):
-    argv = ["advise", "CompliantSDS", "--setting", "I=20:20", "--setting", "J=1", "--setting", "plates=0:1",
-            "--setting", "zeta=0.15", "--out", str(tmp_path), "--top", "2"]
-    assert main(argv) == 0
-    out = capsys.readouterr().out
-    assert "2 settings: 0 infeasible" in out and "p-VARD index = dynamic downhole WOB / static WOB" in out
-    table = pd.read_csv(tmp_path / "advice_CompliantSDS.csv")
-    assert (tmp_path / "advice_CompliantSDS.png").stat().st_size > 0 and not table.empty
-    assert math.isfinite(table["index"].iloc[0])
+def test_requiring_more_hours_never_raises_the_best_index(advice):
+    best = [index_of("CompliantSDS", advice, hours)["index"].max() for hours in (1, 10, 100, 1e3, 1e4, 1e6)]
+    assert all(later <= earlier for earlier, later in zip(best, best[1:]))
 
 
 def test_the_recommended_setting_re_simulated_has_the_reported_index_and_margins(advice):
@@ -116,7 +149,7 @@ def test_the_recommended_setting_re_simulated_has_the_reported_index_and_margins
     from pvard_cosim.sweep import sampling_step
 
     best = advice.iloc[0]
-    point = {n: best[n] for n in (*SMALL, "amplitude", "mu_e", "mu_s")} | {"rpm": float(best["rpm"])}
+    point = values(best, (*SMALL, "amplitude", "mu_e", "mu_s")) | {"rpm": float(best["rpm"])}
     period = 60.0 / point["rpm"]
     run = cosimulate("CompliantSDS", step=sampling_step(period, 1e-3), stop_time=40 * period,
                      parameters={**point, "ramp": 0.0, **periodic_start("CompliantSDS", point)})
@@ -127,18 +160,33 @@ def test_the_recommended_setting_re_simulated_has_the_reported_index_and_margins
     assert last["F_bit"].min() / wob == pytest.approx(best["bit_contact_margin"], rel=5e-3)
 
 
-def test_requiring_more_hours_never_raises_the_best_index(advice):
-    best = [index_of("CompliantSDS", advice, hours)["index"].max() for hours in (1, 10, 100, 1e3, 1e4, 1e6)]
-    assert all(later <= earlier for earlier, later in zip(best, best[1:]))
+def test_the_recommendation_keeps_its_index_and_no_flag_at_every_corner_and_inside_its_box(advice):
+    # re-simulated by the sweep (co-simulation from the linearised periodic start, settled):
+    # another engine than the continuation on the system FMU that judged it; the 16 corners of
+    # (rpm, zeta, amplitude, mu) and, inside the box, the nominal friction at the largest and the
+    # smallest response's corner: the worst case is no higher than any of them
+    best = advice.iloc[0]
+    point = values(best, (*SMALL, "amplitude"))
+    box = Box()
+    points = [{**corner.parameters, "rpm": best["rpm"] * (1 + r * TOLERANCES["rpm"])}
+              for corner in box.corners(point) for r in (-1, 1)]
+    inside = [{**corner.parameters, "mu_e": box.nominal_mu, "mu_s": box.nominal_mu, "rpm": float(best["rpm"])}
+              for corner in (box.largest(point), box.smallest(point))]
+    rows = index_of("CompliantSDS", sweep.run_points("CompliantSDS", points + inside, progress=False,
+                                                     bistable=False), hours=100)
+    assert (rows["index"] > 0).all(), rows[["rpm", "zeta", "amplitude", "mu_e", "index"]]
+    assert not rows[list(CONSTRAINTS)].astype(bool).any().any()
+    # the worst case is what the continuation found, within the corners' sampling of the box
+    assert rows["index"].min() >= best["worst_index"] * (1 - 0.01)
 
 
 def test_a_stack_that_goes_flat_at_the_target_speed_is_never_recommended():
     # a 2 mm rock flattens the soft stacks at resonance (no plates: flat from 1.45 mm, docs/results.md)
-    table = advise("CompliantSDS", rpm=(250, 350), hours=100, amplitude=2e-3,
+    table = advise("CompliantSDS", speeds=[300], hours=100, amplitude=2e-3, neighbours=False,
                    settings={"I": [20], "J": [1], "plates": [0, 1], "zeta": [0.15]})
     assert table["flat"].astype(bool).any()
     assert not (table["flat"].astype(bool) & (table["index"] > 0)).any()
-    assert not bool(table.iloc[0]["flat"]) or table.iloc[0]["index"] == 0
+    assert not (table["verdict"] == "recommended").any() or not bool(table.iloc[0]["flat"])
 
 
 def test_stresses_scale_with_the_deflection_as_the_standard_says():
@@ -154,37 +202,28 @@ def test_stresses_scale_with_the_deflection_as_the_standard_says():
         np.testing.assert_allclose(np.diff(per_s, 2), 0.0, atol=1e-9 * np.abs(per_s).max())
 
 
-def test_the_recommendation_keeps_its_index_and_no_flag_at_every_corner_of_its_tolerance_box(advice):
-    # re-simulated by the sweep (co-simulation from the linearised periodic start, settled):
-    # another engine than the continuation on the system FMU that judged it
-    best = advice.iloc[0]
-    assert best["worst_index"] > 0
-    point = {n: best[n].item() for n in (*SMALL, "amplitude", "mu_e", "mu_s")}
-    corners = [{**point, "rpm": best["rpm"] * (1 + r * TOLERANCES["rpm"]), "zeta": point["zeta"] * (1 + z * TOLERANCES["zeta"]),
-                "amplitude": point["amplitude"] * (1 + a * TOLERANCES["amplitude"])}
-               for r in (-1, 1) for z in (-1, 1) for a in (-1, 1)]
-    rows = index_of("CompliantSDS", sweep.run_points("CompliantSDS", corners, progress=False, bistable=False), hours=100)
-    assert (rows["index"] > 0).all(), rows[["rpm", "zeta", "amplitude", "index"]]
-    assert not rows[list(CONSTRAINTS)].astype(bool).any().any()
-    # the worst case is what the continuation found, within the corners' sampling of the box
-    assert rows["index"].min() >= best["worst_index"] * (1 - 0.01)
-
-
 def test_the_old_knife_edge_pick_fails_at_the_rigs_tolerances():
-    # nominally the best of the frictionless search (index 0.84 at 350 rpm over the top weight, as
-    # an earlier release divided; 0.80 over the static downhole WOB, 100 N more); 3 % slower, or
-    # with a little more rock or a little less damping, its stack lifts off
-    table = advise("CompliantSDS", rpm=(250, 350), hours=100, settings={"I": [27], "J": [3], "plates": [6], "zeta": [0.05]},
-                   mu=(0.0, 0.0))
+    # nominally the best of the frictionless search (index 0.80 at 350 rpm over the static downhole
+    # WOB); 3 % slower, or with a little more rock or a little less damping, its stack lifts off
+    with pytest.warns(RigWarning, match="the SDS runs 300 and 600 rpm: 350 rpm is advised as asked"):
+        table = advise("CompliantSDS", speeds=[350], hours=100, mu_range=(0.0, 0.0), neighbours=False,
+                       settings={"I": [27], "J": [3], "plates": [6], "zeta": [0.05]})
     at_350 = table[table["rpm"] == 350.0].iloc[0]
     assert at_350["index"] > 0.75
-    assert at_350["worst_index"] == 0 and "zeta -20%, amplitude +20%" in at_350["worst_case"]
+    assert at_350["worst_index"] == 0 and "zeta -20 %, rock +20 %, mu 0" in at_350["worst_case"]
 
 
-def test_a_rig_with_fixed_speeds_is_advised_at_those_speeds_only():
-    table = advise("CompliantSDS", speeds=(300, 600), hours=100, settings={"I": [20], "J": [1, 2], "plates": [0], "zeta": [0.15]})
-    assert set(table["rpm"]) <= {300.0, 600.0} and not table.empty
-    assert table.attrs["mu"] == (MU, MU)  # with the stack's friction by default
+def test_where_nothing_survives_the_nearest_one_step_change_that_does_is_said():
+    # I = 20, J = 1, no plates, zeta = 0.15 at 300 rpm: nominally 0.40, its discs' life runs short at a
+    # corner of its box (the main job's advice); one disc more in series moves its resonance down
+    table = advise("CompliantSDS", speeds=[300], settings={"I": [20], "J": [1], "plates": [0], "zeta": [0.15]})
+    said = table.attrs["verdicts"][0]["text"]
+    assert said.startswith("At 300 rpm no setting searched survives its box: the best nominal one, 20 x 1 9712K86")
+    assert "The nearest change that survives: " in said
+    chosen = table[table["verdict"] == "recommended"].iloc[0]
+    assert chosen["neighbour"] and chosen["worst_index"] > 0 and chosen["change"] in said
+    moved = [n for n in NAMES if chosen[n] != {"I": 20, "J": 1, "plates": 0, "zeta": 0.15}[n]]
+    assert len(moved) == 1  # one step in one part
 
 
 @pytest.mark.parametrize("options, message", [
@@ -192,10 +231,108 @@ def test_a_rig_with_fixed_speeds_is_advised_at_those_speeds_only():
     (dict(zeta_tolerance=-0.1), r"zeta_tolerance = -0.1 must be a share in \[0, 1\)"),
     (dict(speeds=[]), r"speeds = \[\] must be one or more rotary speeds > 0"),
     (dict(speeds=[300, -5]), r"speeds = \[300, -5\] must be one or more rotary speeds > 0"),
-    (dict(mu=(2.0, 0.1)), r"mu_e = 2 is outside the allowed range \[0, 1\]"),
-    (dict(mu=0.1), r"mu = 0.1 must be \(mu_e, mu_s\)"),
+    (dict(speeds=[0]), r"speeds = \[0\] must be one or more rotary speeds > 0"),
+    (dict(mu_range=(0.15, 0.05)), r"mu_range = \(0.15, 0.05\) is reversed: give \(low, high\) with low <= high"),
+    (dict(mu_range=(0.5, 1.5)), r"mu_range = \(0.5, 1.5\) is outside the allowed range \[0, 1\]"),
+    (dict(mu_range=(-0.1, 0.1)), r"mu_range = \(-0.1, 0.1\) is outside the allowed range \[0, 1\]"),
+    (dict(mu_range=0.1), r"mu_range = 0.1 must be \(low, high\)"),
     (dict(rpm=(250,)), r"rpm = \(250,\) must be a range \(low, high\)"),
-])
+    (dict(rpm=(350, 250)), r"rpm = \(350, 250\) must be a range 0 < low < high"),
+    (dict(hours=-1), r"hours = -1 must be a finite number of hours > 0"),
+], ids=lambda v: str(v)[:40])
 def test_bad_advisor_options_are_refused_before_any_work(options, message):
-    with pytest.raises(ValueError, match=message):
-        advise("CompliantSDS", **options)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RigWarning)
+        with pytest.raises(ValueError, match=message):
+            advise("CompliantSDS", **options)
+
+
+def test_a_speed_the_rig_cannot_run_is_said_in_one_line_naming_its_speeds():
+    with pytest.warns(RigWarning) as said, pytest.raises(ValueError, match="hours"):
+        advise("CompliantSDS", speeds=[300, 350], hours=-1)  # warned before the bad hours stop it
+    assert [str(w.message) for w in said] == ["the SDS runs 300 and 600 rpm: 350 rpm is advised as asked, not a "
+                                              "speed it can run"]
+    with pytest.warns(RigWarning, match="the LDS runs any speed from 1 to 1000 rpm: 1200 rpm is advised as asked"), \
+            pytest.raises(ValueError, match="hours"):
+        advise("CompliantLDS", speeds=[1200], hours=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RigWarning)  # the rig's own speeds: nothing to say
+        with pytest.raises(ValueError, match="hours"):
+            advise("CompliantSDS", speeds=[600, 300], hours=0)
+
+
+def test_the_command_prints_the_verdicts_and_writes_the_table_and_figure(tmp_path, capsys):
+    argv = ["advise", "CompliantSDS", "--setting", "I=20:22", "--setting", "J=1", "--setting", "plates=0",
+            "--setting", "zeta=0.15", "--speeds", "300", "--out", str(tmp_path), "--top", "2"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("At 300 rpm: ") and "3 settings: 0 infeasible" in out
+    assert "p-VARD index = dynamic downhole WOB / static WOB" in out
+    table = pd.read_csv(tmp_path / "advice_CompliantSDS.csv")
+    assert (tmp_path / "advice_CompliantSDS.png").stat().st_size > 0 and table["verdict"].iloc[0] == "recommended"
+    assert {"disc", "rubber_damping", "stack_height", "tightest", "tightest_margin", "tightest_where"} <= set(table)
+
+
+def test_an_interrupted_advice_keeps_what_it_computed_and_a_rerun_resumes_it(tmp_path, monkeypatch):
+    settings = {"I": [21, 22], "J": [1], "plates": [0], "zeta": [0.15]}
+    whole = advise("CompliantSDS", speeds=[300], settings=settings)
+
+    def stopped(self, labels=None):
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as patched:
+        patched.setattr(Search, "judge", stopped)  # Ctrl-C once the nominal points are in
+        with pytest.raises(Interrupted, match=f"after 2 points and 0 boxes judged; what was computed is in {tmp_path}"):
+            advise("CompliantSDS", speeds=[300], settings=settings, store=tmp_path)
+    points = tmp_path / "advice_CompliantSDS_points.csv"
+    kept = points.read_bytes()
+    assert len(pd.read_csv(points)) == 2
+    resumed = advise("CompliantSDS", speeds=[300], settings=settings, store=tmp_path)
+    assert points.read_bytes() == kept  # no point run again (a rerun would append its row)
+    columns = ["I", "rpm", "index", "worst_index", "verdict"]
+    pd.testing.assert_frame_equal(resumed[columns], whole[columns])
+    judged = (tmp_path / "advice_CompliantSDS_judged.jsonl").read_bytes()
+    again = advise("CompliantSDS", speeds=[300], settings=settings, store=tmp_path)
+    assert (tmp_path / "advice_CompliantSDS_judged.jsonl").read_bytes() == judged  # every judgement kept, none redone
+    pd.testing.assert_frame_equal(again[columns], whole[columns])
+
+
+# --- the default advice of each rig, re-checked over its box -----------------------------------
+
+def recommended(table):
+    return table[table["verdict"] == "recommended"]
+
+
+@pytest.mark.slow
+def test_the_sds_is_advised_at_its_two_speeds_and_each_recommendation_holds_over_its_box(sds):
+    assert set(sds["rpm"]) <= {300.0, 600.0} and sds.attrs["rig"] == {"name": "SDS", "speeds": [300.0, 600.0]}
+    assert sorted(recommended(sds)["rpm"]) == [300.0, 600.0]
+    for _, row in recommended(sds).iterrows():
+        orbits = recheck("CompliantSDS", values(row, (*RIGS["CompliantSDS"].search, "amplitude")), row["rpm"])
+        assert orbits["corner"].nunique() == 8
+        assert not orbits[["lift_off", "flat", "bit_contact_lost"]].any().any()
+        assert orbits["index"].min() == pytest.approx(row["worst_index"], rel=1e-9)  # what it reported
+
+
+@pytest.mark.slow
+def test_the_lds_is_advised_over_its_whole_range_and_its_recommendation_holds_over_its_box(lds):
+    assert lds.attrs["rig"] == {"name": "LDS", "rpm": [1.0, 1000.0]}
+    assert lds["rpm"].between(1.0, 1000.0).all() and lds["rpm"].max() > 500  # beyond the old 250-350
+    row = recommended(lds).iloc[0]
+    assert row["fits"] and row["disc"] == f"LDS-{int(row['spring'])}" and row["rubbers"] == 8
+    orbits = recheck("CompliantLDS", values(row, (*RIGS["CompliantLDS"].search, "amplitude")), row["rpm"])
+    assert orbits["corner"].nunique() == 8
+    assert not orbits[["lift_off", "flat", "bit_contact_lost", "over_stroke"]].any().any()
+
+
+@pytest.mark.slow
+def test_the_reference_ode_holds_each_sds_recommendations_tightest_orbit_at_every_corner(sds):
+    # the same orbit on the independent model, within the two models' agreement (amplitudes
+    # within 0.2 %, docs/validation/validation.md), breaking no constraint there either
+    for _, row in recommended(sds).iterrows():
+        orbits = recheck("CompliantSDS", values(row, (*RIGS["CompliantSDS"].search, "amplitude")), row["rpm"],
+                         engine="reference")
+        assert orbits["corner"].nunique() == 8
+        np.testing.assert_allclose(orbits["x_top_amplitude"], orbits["fmu_x_top_amplitude"], rtol=2e-3)
+        assert not orbits[["lift_off", "flat", "bit_contact_lost"]].any().any()
+        assert (orbits["index"] > 0).all()

@@ -10,12 +10,9 @@ from .choices import PLATES
 LDS_MAPS = ((1, 20), (2, 20), (3, 20), (4, 15))
 LDS_J = 2
 MAP_POINTS, QUICK_POINTS = 8, 2
-# The SDS search of the study's advice: every fourth I, no / three / six plates; the full search
-# (I 10-30, J 1-3, plates 0-6: 1323 settings, 6.4 min on 2 cores) is `pvard-cosim advise CompliantSDS`.
-SDS_SEARCH = {"I": [10, 14, 18, 22, 26, 30], "J": [1, 2, 3], "plates": [0, 3, 6], "zeta": [0.05, 0.15, 0.5]}
+# --quick: one setting pair per rig, to try the machinery
 QUICK_SEARCH = {"CompliantSDS": {"I": [20], "J": [1, 2], "plates": [0], "zeta": [0.15]},
                 "CompliantLDS": {"spring": [2], "I": [20], "J": [1], "wob": [5e3], "zeta": [0.15]}}
-TARGET = (250.0, 350.0)  # rpm: the speed range the advice is for
 TOP = 5
 
 
@@ -52,33 +49,44 @@ def maps(context, report):
 
 
 def advice(context, report):
+    """Each rig's advice at its own speeds, over the parts its lab has (the same search as
+    ``pvard-cosim advise SYSTEM``): the plain recommendation per rig first, then the details."""
     from .. import plots
-    from ..advisor import DEFINITION, SETTINGS, advise
+    from ..advisor import DEFINITION, RIGS, advise
 
-    rows = []
-    for system in ("CompliantSDS", "CompliantLDS"):
-        search = QUICK_SEARCH[system] if context.quick else (SDS_SEARCH if system == "CompliantSDS" else SETTINGS[system])
-        table = advise(system, rpm=TARGET, settings=search, scheduler=context.scheduler, progress=context.progress)
+    said, details = [], []
+    for system, rig in RIGS.items():
+        search = QUICK_SEARCH[system] if context.quick else None
+        table = advise(system, settings=search, scheduler=context.scheduler, progress=context.progress,
+                       store=context.out / "advice")
         table.to_csv(context.out / f"advice_{system}.csv", index=False)
-        names = list(search)
+        names, counts = table.attrs["names"], table.attrs
         png = plots.advice_figure(table, context.out / f"advice_{system}.png", names,
-                                  f"{system}: p-VARD index of the best settings, {TARGET[0]:g}-{TARGET[1]:g} rpm")
-        report.figure(context.relative(png), f"{system}: the p-VARD index of the best settings over "
-                      f"{TARGET[0]:g}-{TARGET[1]:g} rpm", f"advice_{system}.csv")
-        counts = table.attrs
-        report.text(f"{system}: {counts['settings']} settings searched ({', '.join(f'{n} {_values(v)}' for n, v in search.items())}), "
-                    f"{counts['infeasible']} infeasible, {counts['pruned']} pruned by the linearisation, "
-                    f"{counts['evaluated']} points co-simulated, {counts.get('judged', 0)} judged at the rig's tolerances "
-                    "(rpm +-3 %, zeta +-20 %, amplitude +-20 %).")
-        for _, row in table.drop_duplicates(names).head(TOP).iterrows():
-            life = "long life" if bool(row["long_life"]) else f"{row['hours_to_failure']:.3g} h"
-            rows.append([system, ", ".join(f"{n} = {row[n]:g}" for n in names), f"{row['rpm']:.0f}",
-                         f"{row['index']:.3f}", _worst(row), life, str(row["worst_case"] or "")])
-    report.text(DEFINITION)
-    report.table(["system", "setting", "rpm", "index", "worst index", "disc life", "tightest at the tolerances"], rows)
-    if not context.quick:
-        report.text("The SDS search here takes every fourth I and 0 / 3 / 6 plates; `pvard-cosim advise CompliantSDS "
-                    "--rpm 250 350` searches all 1323 settings (6.4 min on 2 cores).")
+                                  f"{rig.title} ({rig.name}, {rig.spoken}): the best settings' p-VARD index")
+        said += [f"**{rig.name}** ({rig.title}, {rig.spoken}). {v['text']}" for v in counts["verdicts"]]
+        details.append((system, rig, table, names, counts, png, search))
+    for text in said:
+        report.text(text)
+    report.text(DEFINITION + ". Each setting is judged over its box: the speed +-3 %, the rubbers' damping and the "
+                "rock's amplitude +-20 %, and the stack's friction mu 0.05-0.15 (not measured for these discs); at "
+                "every corner every stable orbit over the speed interval (docs/advisor.md).")
+    rows = []
+    for system, rig, table, names, counts, png, search in details:
+        report.figure(context.relative(png), f"{rig.name}: the best settings at {rig.spoken}, nominal and worst over "
+                      "the box", f"advice_{system}.csv")
+        report.text(f"{rig.name}: {counts['settings']} settings searched "
+                    f"({', '.join(f'{n} {_values(v)}' for n, v in (search or rig.search).items())}), "
+                    f"{counts['infeasible']} infeasible, {counts['pruned']} out of reach of the rig's speeds, "
+                    f"{counts['evaluated']} points co-simulated, {counts['screened']} boxes screened and "
+                    f"{counts['followed']} followed by continuation, {counts['neighbours']} neighbours tried.")
+        for _, row in table.drop_duplicates(names + ["rpm"]).head(TOP).iterrows():
+            life = ("long life" if row["box_long_life"] is True else
+                    f"{row['box_hours']:.3g} h" if row["box_hours"] == row["box_hours"] else "not judged")
+            rows.append([rig.name, row["verdict"], ", ".join(f"{n} = {row[n]:g}" for n in names), f"{row['rpm']:.0f}",
+                         f"{row['rubber_damping']:.0f}", f"{row['stack_height']:.1f}", f"{row['index']:.3f}",
+                         _worst(row), life, str(row["why"] or "")])
+    report.table(["rig", "verdict", "setting", "rpm", "rubber b [N s/m]", "stack [mm]", "index", "worst index",
+                  "disc life over the box", "why"], rows)
 
 
 def _values(values):

@@ -64,14 +64,14 @@ def response_against_sweep():
 
 def robust_advisor():
     started = time.perf_counter()
-    nominal = advise("CompliantSDS", rpm=(250, 350), hours=100, mu=(0.0, 0.0), robust=False)
+    nominal = advise("CompliantSDS", rpm=(250, 350), hours=100, mu_range=(0.0, 0.0), robust=False)
     before = time.perf_counter() - started
     started = time.perf_counter()
     robust = advise("CompliantSDS", rpm=(250, 350), hours=100)
     after = time.perf_counter() - started
     print(f"advisor without tolerances: {before:.0f} s ({nominal.attrs['evaluated']} points)")
-    print(f"robust advisor: {after:.0f} s ({robust.attrs['evaluated']} points, {robust.attrs['judged']} candidates "
-          "judged at the rig's tolerances)")
+    print(f"robust advisor: {after:.0f} s ({robust.attrs['evaluated']} points, {robust.attrs['screened']} boxes "
+          f"screened, {robust.attrs['followed']} followed)")
     names = ["I", "J", "plates", "zeta"]
     for label, table in (("before", nominal), ("after", robust)):
         best = table.iloc[0]

@@ -1,13 +1,13 @@
-"""Do the corners of the advisor's box bound its inside? For each recommendation of an advice
+"""Do the samples of the advisor's box bound its inside? For each recommendation of an advice
 table (``advice_<system>.csv``, as ``pvard-cosim advise`` writes it), the index of the orbit a rig
 reaches on a grid of 3 points per side of (speed, zeta, amplitude, mu) inside the box (81 points),
-co-simulated by the sweep, against the worst case the advisor found at the corners.
+co-simulated by the sweep, against the worst case the advisor found by continuation.
 
     python examples/advice_inside_box.py docs/advice/advice_CompliantSDS.csv
 
-Prints, per recommendation, the lowest index inside and where, whether any point breaks a
-constraint, and whether the index falls monotonically along each side of the box towards the
-corner of the least response (more damping, more friction, less rock).
+Prints, per recommendation, the lowest index at the grid's corners and anywhere on it (the same
+engine, so that the two compare), whether any point breaks a constraint, and how far the index
+reverses along each side of the box (where the corners do not bound the inside).
 """
 
 import itertools
@@ -32,12 +32,15 @@ def inside(system, row, box=Box(), sides=3, hours=100.0):
     return index_of(system, rows, hours)
 
 
-def monotone(rows, column, others):
-    """Along ``column``, at every combination of the ``others``: the share of lines where the
-    index moves one way only (towards less response as the damping, friction grow, the rock falls)."""
-    lines = rows.sort_values(column).groupby([rows[o].round(9) for o in others])["index"]
-    return float(np.mean([bool(np.all(np.diff(v.to_numpy()) >= -1e-9) or np.all(np.diff(v.to_numpy()) <= 1e-9))
-                          for _, v in lines]))
+def reversal(rows, column, others):
+    """Along ``column``, at every combination of the ``others``: the largest reversal of the
+    index (the smaller of its total rise and its total fall along the line), as a share of the
+    line's largest index, and how many lines reverse by more than 1e-3 of it."""
+    shares = []
+    for _, line in rows.groupby([rows[o].round(9) for o in others]):
+        steps = np.diff(line.sort_values(column)["index"].to_numpy())
+        shares.append(abs(min(steps[steps > 0].sum(), -steps[steps < 0].sum())) / line["index"].abs().max())
+    return max(shares), sum(s > 1e-3 for s in shares), len(shares)
 
 
 def main(path):
@@ -45,15 +48,20 @@ def main(path):
     system = "CompliantLDS" if "spring" in table else "CompliantSDS"
     for _, row in table[table["verdict"] == "recommended"].iterrows():
         rows = inside(system, row)
+        middle = np.column_stack([np.isclose(rows[c], v) for c, v in
+                                  (("rpm", row["rpm"]), ("zeta", row["zeta"]), ("amplitude", row["amplitude"]),
+                                   ("mu_e", rows["mu_e"].median()))]).any(axis=1)
         lowest = rows.loc[rows["index"].idxmin()]
         flags = rows[list(CONSTRAINTS)].astype(bool).any(axis=1)
-        print(f"{system} at {row['rpm']:g} rpm: worst case at the corners {row['worst_index']:.4f}; inside "
-              f"({len(rows)} points) lowest {lowest['index']:.4f} at rpm {lowest['rpm']:.1f}, zeta {lowest['zeta']:.3g}, "
-              f"amplitude {lowest['amplitude'] * 1e3:.3g} mm, mu {lowest['mu_e']:.3g}; {int(flags.sum())} points break "
-              "a constraint; the index moves one way along "
-              + ", ".join(f"{c}: {monotone(rows, c, [o for o in ('rpm', 'zeta', 'amplitude', 'mu_e') if o != c]):.0%}"
-                          for c in ("zeta", "amplitude", "mu_e"))
-              + " of the lines")
+        print(f"{system} at {row['rpm']:g} rpm: the advisor's worst case {row['worst_index']:.4f}; the grid's "
+              f"({len(rows)} points) lowest at its 16 corners {rows.loc[~middle, 'index'].min():.4f}, anywhere "
+              f"{lowest['index']:.4f} (at {lowest['rpm']:.1f} rpm, zeta {lowest['zeta']:.3g}, amplitude "
+              f"{lowest['amplitude'] * 1e3:.3g} mm, mu {lowest['mu_e']:.3g}); {int(flags.sum())} points break a "
+              "constraint")
+        for column in ("zeta", "amplitude", "mu_e"):
+            share, lines, count = reversal(rows, column, [c for c in ("rpm", "zeta", "amplitude", "mu_e") if c != column])
+            print(f"  along {column}: {lines} of {count} lines reverse by more than 1e-3 of the index, the most by "
+                  f"{share:.2%}")
 
 
 if __name__ == "__main__":

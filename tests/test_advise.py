@@ -162,21 +162,21 @@ def test_the_recommended_setting_re_simulated_has_the_reported_index_and_margins
 
 def test_the_recommendation_keeps_its_index_and_no_flag_at_every_corner_and_inside_its_box(advice):
     # re-simulated by the sweep (co-simulation from the linearised periodic start, settled):
-    # another engine than the continuation on the system FMU that judged it; the 16 corners of
-    # (rpm, zeta, amplitude, mu) and, inside the box, the nominal friction at the largest and the
-    # smallest response's corner: the worst case is no higher than any of them
+    # another engine than the continuation on the system FMU that judged it; the box's 18 samples
+    # of (zeta, amplitude, mu) at both ends of the speed interval and, inside the box, the
+    # nominal speed at the largest and the smallest response's corner: the worst case is no
+    # higher than any of them
     best = advice.iloc[0]
     point = values(best, (*SMALL, "amplitude"))
     box = Box()
     points = [{**corner.parameters, "rpm": best["rpm"] * (1 + r * TOLERANCES["rpm"])}
-              for corner in box.corners(point) for r in (-1, 1)]
-    inside = [{**corner.parameters, "mu_e": box.nominal_mu, "mu_s": box.nominal_mu, "rpm": float(best["rpm"])}
-              for corner in (box.largest(point), box.smallest(point))]
+              for corner in box.samples(point) for r in (-1, 1)]
+    inside = [{**corner.parameters, "rpm": float(best["rpm"])} for corner in (box.largest(point), box.smallest(point))]
     rows = index_of("CompliantSDS", sweep.run_points("CompliantSDS", points + inside, progress=False,
                                                      bistable=False), hours=100)
     assert (rows["index"] > 0).all(), rows[["rpm", "zeta", "amplitude", "mu_e", "index"]]
     assert not rows[list(CONSTRAINTS)].astype(bool).any().any()
-    # the worst case is what the continuation found, within the corners' sampling of the box
+    # the worst case is what the continuation found, within its sampling of the speed interval
     assert rows["index"].min() >= best["worst_index"] * (1 - 0.01)
 
 
@@ -309,7 +309,7 @@ def test_the_sds_is_advised_at_its_two_speeds_and_each_recommendation_holds_over
     assert sorted(recommended(sds)["rpm"]) == [300.0, 600.0]
     for _, row in recommended(sds).iterrows():
         orbits = recheck("CompliantSDS", values(row, (*RIGS["CompliantSDS"].search, "amplitude")), row["rpm"])
-        assert orbits["corner"].nunique() == 8
+        assert orbits["corner"].nunique() == 18
         assert not orbits[["lift_off", "flat", "bit_contact_lost"]].any().any()
         assert orbits["index"].min() == pytest.approx(row["worst_index"], rel=1e-9)  # what it reported
 
@@ -321,7 +321,7 @@ def test_the_lds_is_advised_over_its_whole_range_and_its_recommendation_holds_ov
     row = recommended(lds).iloc[0]
     assert row["fits"] and row["disc"] == f"LDS-{int(row['spring'])}" and row["rubbers"] == 8
     orbits = recheck("CompliantLDS", values(row, (*RIGS["CompliantLDS"].search, "amplitude")), row["rpm"])
-    assert orbits["corner"].nunique() == 8
+    assert orbits["corner"].nunique() == 18
     assert not orbits[["lift_off", "flat", "bit_contact_lost", "over_stroke"]].any().any()
 
 
@@ -332,7 +332,7 @@ def test_the_reference_ode_holds_each_sds_recommendations_tightest_orbit_at_ever
     for _, row in recommended(sds).iterrows():
         orbits = recheck("CompliantSDS", values(row, (*RIGS["CompliantSDS"].search, "amplitude")), row["rpm"],
                          engine="reference")
-        assert orbits["corner"].nunique() == 8
+        assert orbits["corner"].nunique() == 18
         np.testing.assert_allclose(orbits["x_top_amplitude"], orbits["fmu_x_top_amplitude"], rtol=2e-3)
         assert not orbits[["lift_off", "flat", "bit_contact_lost"]].any().any()
         assert (orbits["index"] > 0).all()

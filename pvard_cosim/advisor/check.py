@@ -1,7 +1,7 @@
 """A recommendation checked again over its box, apart from the search that made it: every
-stable orbit over its speed interval at each of the box's 8 corners, by continuation on the
-system FMU; or, on the independent reference ODE, the orbit of each corner nearest a constraint
-converged again there (a continuation of the reference over the interval costs minutes a corner:
+stable orbit over its speed interval at each of the box's 18 samples, by continuation on the
+system FMU; or, on the independent reference ODE, the orbit of each sample nearest a constraint
+converged again there (a continuation of the reference over the interval costs minutes a sample:
 the friction's regularisation makes it stiff)."""
 
 import numpy as np
@@ -21,16 +21,16 @@ ITERATIONS = 6
 
 def recheck(system, setting, rpm, box=Box(), hours=100.0, engine="fmu", scheduler=None):
     """The rated orbits of ``setting`` (its parameters, ``amplitude`` included) over the speed
-    interval of ``rpm`` at every corner of ``box``: each row an orbit with the sweep's metrics,
-    the index and the margins, and ``corner`` (where in the box). ``engine="fmu"``: every stable
-    orbit the continuation finds; ``"reference"``: per corner the one nearest a constraint on the
+    interval of ``rpm`` at every sample of ``box`` (:meth:`~.robust.Box.samples`): each row an
+    orbit with the sweep's metrics, the index and the margins, and ``corner`` (where in the box).
+    ``engine="fmu"``: every stable orbit the continuation finds; ``"reference"``: per sample the one nearest a constraint on the
     FMU, converged again on the reference ODE from the FMU's state with the FMU's monodromy
     (its stability is the FMU's), beside the FMU's ``fmu_x_top_amplitude`` and ``fmu_margin``. The
-    corners run on the sweep's workers."""
+    samples run on the sweep's workers."""
     if engine not in ("fmu", "reference"):
         raise ValueError(f"engine = {engine!r} is not one of fmu, reference")
     calls = [(system, corner.parameters, box.interval(rpm), hours, engine, corner.where(box))
-             for corner in box.corners(setting)]
+             for corner in box.samples(setting)]
     found = []
     with sweep.Workers(scheduler) as workers:
         for call, result in workers.run(_corner, calls):

@@ -7,14 +7,15 @@ steel discs; the study gives no value for these, the handbooks' band is 0.1-0.15
 greased: docs/friction.md).
 
 **The worst case** over it is the lowest index of any stable periodic orbit in the box, found by
-continuation over the speed interval at each of the 8 corners of (zeta, amplitude, mu)
+continuation over the speed interval at each of 18 samples of (zeta, amplitude, mu): zeta and mu
+each at their low, nominal and high values, the amplitude at its ends
 (:func:`pvard_cosim.orbits.frequency_response`). It is zero where any orbit in the box breaks a
 constraint, where two stable orbits coexist (a bistable band: the rig's history would pick), or
-where an orbit could not be found. The corners bound the box: the response grows with the
-amplitude, and zeta and mu both only add dissipation (the friction law's loading and unloading
-curves straddle the frictionless one, docs/friction.md), so at any speed the least and the most
-dissipative corners bound every point between them (docs/advisor.md has the argument and the
-check inside the box).
+where an orbit could not be found. The amplitude's ends bound it (the response grows with the
+forcing at every speed), the dissipation's do not: on the flank above a peak that leans down
+(lift-off softens the stack), less damping or friction leans the peak further away and the
+response there falls, so zeta and mu are sampled at their middle too (docs/advisor.md has the
+argument, and the check on a grid inside the box).
 
 Two single runs screen first (the system FMU from the linearised orbit until it settles: the
 orbit a rig starting there sees): the largest response in the box (damping and friction low,
@@ -44,16 +45,20 @@ SIDES = {-1: "low", +1: "high"}
 
 @dataclass(frozen=True)
 class Corner:
-    """A corner of a box: the parameters of its runs, and where it lies, as a reader says it."""
+    """A sample of a box: the parameters of its runs, and where it lies, as a reader says it."""
 
     parameters: dict
-    zeta: int       # -1, +1: the side of the damping ratio
-    amplitude: int  # of the rock's amplitude
+    zeta: int       # -1, 0, +1: the side of the damping ratio (0: as set)
+    amplitude: int  # -1, +1: of the rock's amplitude
     mu: float       # the friction coefficient there
 
     def where(self, box):
-        return (f"zeta {self.zeta * box.zeta:+.0%}, rock {self.amplitude * box.amplitude:+.0%}, "
-                f"mu {self.mu:g}").replace("%", " %")
+        return (f"zeta {_side(self.zeta, box.zeta)}, rock {_side(self.amplitude, box.amplitude)}, "
+                f"mu {self.mu:g}")
+
+
+def _side(side, share):
+    return "as set" if side == 0 else f"{side * share:+.0%}".replace("%", " %")
 
 
 @dataclass(frozen=True)
@@ -74,30 +79,33 @@ class Box:
         return rpm * (1 - self.rpm), rpm * (1 + self.rpm)
 
     def corner(self, setting, zeta, amplitude, mu):
-        """The corner on the ``zeta`` and ``amplitude`` sides (-1, +1), friction at its ``mu`` side."""
-        value = self.mu[0] if mu < 0 else self.mu[1]
+        """The sample on the ``zeta``, ``amplitude`` and ``mu`` sides (-1, 0, +1; 0: the middle)."""
+        value = {-1: self.mu[0], 0: self.nominal_mu, 1: self.mu[1]}[mu]
         parameters = {**setting, "zeta": setting["zeta"] * (1 + zeta * self.zeta),
                       "amplitude": setting["amplitude"] * (1 + amplitude * self.amplitude),
                       "mu_e": value, "mu_s": value}
         return Corner(parameters, zeta, amplitude, value)
 
     def largest(self, setting):
-        """The corner of the largest response: the least dissipation, the most rock."""
+        """The corner of the largest response near resonance: the least dissipation, the most rock."""
         return self.corner(setting, -1, +1, -1)
 
     def smallest(self, setting):
-        """The corner of the smallest response: the most dissipation, the least rock."""
+        """The corner of the smallest response near resonance: the most dissipation, the least rock."""
         return self.corner(setting, +1, -1, +1)
 
-    def corners(self, setting):
-        """All 8 corners, the largest response first and the smallest second (the likeliest to
-        break a constraint, and to bound the worst index: each may end the judgement early)."""
+    def samples(self, setting):
+        """The 18 samples of (zeta, amplitude, mu) a box is judged at: zeta and mu low, nominal
+        and high, the amplitude at its ends; the largest response first and the smallest second
+        (the likeliest to break a constraint, and to bound the worst index: each may end the
+        judgement early), then the other corners, then those with zeta or mu at the middle."""
         order = [(-1, +1, -1), (+1, -1, +1)]
-        order += [sides for sides in itertools.product((-1, +1), repeat=3) if sides not in order]
+        order += [s for s in itertools.product((-1, +1), repeat=3) if s not in order]
+        order += [(z, a, m) for z in (-1, 0, 1) for a in (-1, 1) for m in (-1, 0, 1) if 0 in (z, m)]
         return [self.corner(setting, *sides) for sides in order]
 
     def key(self):
-        return {"rpm": self.rpm, "zeta": self.zeta, "amplitude": self.amplitude, "mu": list(self.mu)}
+        return {"rpm": self.rpm, "zeta": self.zeta, "amplitude": self.amplitude, "mu": list(self.mu), "levels": 3}
 
     def spoken(self):
         return (f"rpm +-{self.rpm:.0%}, zeta +-{self.zeta:.0%}, amplitude +-{self.amplitude:.0%}, "
@@ -159,7 +167,7 @@ def follow(system, setting, rpm, hours, box, bound=0.0):
     life over the box, and a sentence that says it."""
     low, high = box.interval(rpm)
     rated = []
-    for corner in box.corners(setting):
+    for corner in box.samples(setting):
         response = frequency_response(system, rpm=(low, high), parameters=corner.parameters, paths=False)
         if not response.attrs["folds"].empty:
             return zero(f"the response folds at {response.attrs['folds']['rpm'].iloc[0]:.1f} rpm, {corner.where(box)} "

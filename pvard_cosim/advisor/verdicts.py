@@ -124,7 +124,7 @@ def setting_in_parts(rig, row, names, fixed):
 
 
 def _worst(row):
-    life = ("the discs in long life at every corner" if row["box_long_life"] is True or row["box_long_life"] == 1.0
+    life = ("the discs in long life all over the box" if row["box_long_life"] is True or row["box_long_life"] == 1.0
             else f"disc life {row['box_hours']:.3g} h at worst")
     return (f"p-VARD index {row['index']:.2f} nominal, {row['worst_index']:.2f} at worst over its box; tightest: "
             f"{row['tightest']}, {_margin(row)} at {row['tightest_where']}; {life}")

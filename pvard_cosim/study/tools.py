@@ -69,7 +69,7 @@ def advice(context, report):
         report.text(text)
     report.text(DEFINITION + ". Each setting is judged over its box: the speed +-3 %, the rubbers' damping and the "
                 "rock's amplitude +-20 %, and the stack's friction mu 0.05-0.15 (not measured for these discs); at "
-                "every corner every stable orbit over the speed interval (docs/advisor.md).")
+                "each of 18 samples of it every stable orbit over the speed interval (docs/advisor.md).")
     rows = []
     for system, rig, table, names, counts, png, search in details:
         report.figure(context.relative(png), f"{rig.name}: the best settings at {rig.spoken}, nominal and worst over "

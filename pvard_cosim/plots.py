@@ -10,8 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
-def _save(fig, path):
-    fig.tight_layout()
+def _save(fig, path, rect=(0, 0, 1, 1)):
+    fig.tight_layout(rect=rect)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -216,13 +216,17 @@ def advice_figure(table, path, names, title, top=6):
         rejected = best["verdict"] == "rejected" if "verdict" in best else best["index"] < 0
         ax.plot(best["index"][rejected], [k for k, r in zip(y, rejected) if r], "x", color="tab:red", ms=8,
                 label="rejected at its box")
+        bounded = best["upper"].notna() & best["worst_index"].isna() if "upper" in best else best["index"] < 0
+        ax.plot(best["upper"][bounded] if "upper" in best else [], [k for k, b in zip(y, bounded) if b], "|",
+                color="tab:blue", ms=14, mew=2, label="worst over the box at most (cannot beat the recommended)")
         ax.set_yticks(list(y), labels, fontsize="small")
         ax.set_xlabel("p-VARD index (dynamic / static WOB)")
         ax.set_title(speed)
         ax.grid(alpha=0.3, axis="x")
-    axes.flat[0].legend(fontsize="small", loc="lower right")
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize="small", loc="lower center", ncol=2, frameon=False)  # below: covers no bar
     fig.suptitle(_wrapped(title, 60 * len(groups)), fontsize="medium")
-    return _save(fig, path)
+    return _save(fig, path, rect=(0, 0.12, 1, 1))
 
 
 def response_figure(table, path, title):

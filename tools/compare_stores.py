@@ -1,0 +1,79 @@
+"""Two main-job folders compared store by store, point by point: whether a change kept the answers.
+
+    python tools/compare_stores.py docs/study results
+
+Each CSV of the second folder against the same file of the first, rows matched by their grid
+values (a store's rows come in the order they finished), the advice tables apart (their rows follow the
+judgement's order). Prints per file "same" or the columns that differ with their largest
+difference, and per file the rows that differ by more than ``MOVED`` of their amplitude with their
+converged flag: a settled row that moves is a changed answer, an unsettled one (an impacting stack
+whose run never repeats) is not a value to begin with.
+"""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+TIMING = ("wall", "seconds", "elapsed", "cpu")
+MOVED = 1e-4  # of a row's amplitude: the report prints amplitudes to 0.01 mm of about 10 mm
+
+
+def keys_of(table):
+    """A row's point: the grid columns (a store's first columns, up to its first metric) to 9
+    digits (a resonance speed's last bits differ between runs and so does its ``point_key``)."""
+    first = list(table.columns).index("x_top_amplitude") if "x_top_amplitude" in table else 3
+    grid = table[table.columns[:first]]
+    keys = grid.apply(lambda c: c.map(lambda v: f"{v:.9g}" if isinstance(v, float) else str(v))).agg("|".join, axis=1)
+    return (keys + ("|" + table["branch"].astype(str) if "branch" in table else "")).to_numpy()
+
+
+def compare(old, new):
+    a, b = pd.read_csv(old), pd.read_csv(new)
+    a, b = (t.iloc[keys_of(t).argsort(kind="stable")].reset_index(drop=True) for t in (a, b))
+    if a.shape != b.shape or list(a.columns) != list(b.columns):
+        return f"rows or columns differ: {a.shape} against {b.shape}", None
+    differ = []
+    for column in a.columns:
+        if any(word in column for word in TIMING):
+            continue
+        x, y = a[column], b[column]
+        if x.dtype.kind in "fib" and y.dtype.kind in "fib":
+            both = ~(x.isna() & y.isna())
+            gap = (x.astype(float) - y.astype(float)).abs()[both]
+            if len(gap) and (gap.isna().any() or gap.max() > 0):
+                differ.append(f"{column} {gap.max():.3g}")
+        else:
+            unequal = x.fillna("").astype(str) != y.fillna("").astype(str)
+            if unequal.any():
+                differ.append(f"{column} ({int(unequal.sum())} rows)")
+    moved = None
+    if "x_top_amplitude" in a and "converged" in a:
+        share = (a["x_top_amplitude"] - b["x_top_amplitude"]).abs() / a["x_top_amplitude"].abs()
+        rows = a[share > MOVED]
+        moved = (f"{len(rows)} rows move by > {MOVED:g} of their amplitude, "
+                 f"{int(rows['converged'].astype(bool).sum())} of them settled")
+    return ("same" if not differ else "differ: " + ", ".join(differ)), moved
+
+
+def main(old, new):
+    old, new = Path(old), Path(new)
+    for path in sorted(new.rglob("*.csv")):
+        relative = path.relative_to(new)
+        if "advice" in str(relative):
+            continue
+        if not (old / relative).exists():
+            print(f"{relative}: new")
+            continue
+        said, moved = compare(old / relative, path)
+        print(f"{relative}: {said}" + (f"; {moved}" if moved else ""))
+    for path in sorted(old.rglob("*.csv")):
+        if not (new / path.relative_to(old)).exists():
+            print(f"{path.relative_to(old)}: gone")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 3:
+        sys.exit(__doc__)
+    main(*sys.argv[1:])

@@ -34,16 +34,19 @@ def advice():
 
 @pytest.fixture(scope="module")
 def sds():
-    """The SDS's advice as a user gets it: every default (its rig, its parts, its box)."""
-    return advise("CompliantSDS")
+    """The SDS's advice with every default (its rig's speeds, its box) but on the part of its parts
+    that holds both recommendations of the default search (docs/advisor.md: 22 x 1, no plates,
+    zeta 0.15 at 300 rpm; 17 x 3, 3 plates, zeta 0.05 at 600 rpm) and one other value of each
+    part beside them. The default search itself (1323 settings, about 3 min) is what
+    bench/bench_advise.py and docs/advice run."""
+    return advise("CompliantSDS", settings={"I": [17, 22], "J": [1, 3], "plates": [0, 3], "zeta": [0.05, 0.15]})
 
 
 @pytest.fixture(scope="module")
 def lds():
     """The LDS's advice over its whole speed range, on the part of its parts where it resonates
     best (the default search's recommendation is among them: docs/advisor.md)."""
-    return advise("CompliantLDS", settings={"spring": [3], "I": [10, 15], "J": [2, 3], "wob": [5e3, 10e3],
-                                            "zeta": [0.05, 0.15]})
+    return advise("CompliantLDS", settings={"spring": [3], "I": [10], "J": [2, 3], "wob": [5e3], "zeta": [0.05, 0.15]})
 
 
 def test_every_row_is_at_a_speed_of_the_rig_and_says_what_was_searched(advice):

@@ -30,7 +30,6 @@ CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall",
 CROSS_TARGETS = {"linux64": (("x86_64-linux-gnu.2.17",), ".so"),
                  "win64": (("x86_64-windows-gnu",), ".dll"),
                  "darwin64": (("x86_64-macos", "aarch64-macos"), ".dylib")}
-OLDEST_GLIBC = (2, 17)
 
 
 @dataclass(frozen=True)

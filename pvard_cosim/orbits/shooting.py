@@ -145,13 +145,10 @@ def linear_monodromy(system, parameters, rpm):
     first iteration matrix from the linearised orbit (free, where measuring one costs n runs)."""
     from scipy.linalg import expm
 
-    from ..reference.systems import make
+    from ..lumped import make
 
     model = make(system, {**parameters, "rpm": rpm})
     n = len(model.nominal)
     period = 2 * math.pi / model.rock.omega
     return expm(model.jacobian(0.0, np.zeros(n), sliding=False) * period)
 
-
-def is_finite(orbit):
-    return orbit is not None and np.all(np.isfinite(orbit.state)) and math.isfinite(orbit.residual)

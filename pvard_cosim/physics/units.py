@@ -1,8 +1,6 @@
 """Units at the edges: the study gives dimensions in inches or millimetres, WOB in kN, speeds in
 rpm. Everything inside is SI; convert once, here."""
 
-import math
-
 MM = 1e-3
 INCH = 25.4e-3
 KN = 1e3
@@ -18,10 +16,3 @@ def length(value, unit):
     except KeyError:
         raise ValueError(f"length unit {unit!r} is not one of {sorted(LENGTH_UNITS)}") from None
 
-
-def rpm_to_hz(rpm):
-    return rpm / 60.0
-
-
-def rpm_to_rad_per_s(rpm):
-    return 2.0 * math.pi * rpm / 60.0

@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from pvard_cosim import sweep
-from pvard_cosim.sweep import metrics
+from pvard_cosim.analysis import steady_state as metrics
 
 SDS = {"I": 20, "J": 1, "plates": 0}
 NEVER = [  # unsettled in the study: an impacting flat stack, a locked response, a multiplier near -1

@@ -1,4 +1,4 @@
-"""The linearisation at static equilibrium (the reference model's analytic Jacobian at rest):
+"""The linearisation at static equilibrium (the lumped model's analytic Jacobian at rest):
 natural frequencies, rotary speeds and damping ratios of its modes, and its periodic response
 to the rock. Stack friction is linearised stick-free: the tangent stiffness of the frictionless
 curve, no damping (friction is a hysteresis whose damping depends on the amplitude; the
@@ -7,13 +7,14 @@ regularisation of its sign would put a steep viscous term at rest that hides eve
 import numpy as np
 import pandas as pd
 
-from .reference.systems import make, start_names
+from .lumped import make, start_names
+from .parameters import check_values
 
 
 def modes(system, parameters=None):
     """One row per underdamped mode, slowest first: omega [rad/s], f [Hz], rpm (the rotary speed
     whose excitation frequency it is: f over the rock's ``lobes`` per revolution), zeta."""
-    model = make(system, parameters)
+    model = make(system, check_values(system, parameters))
     eigenvalues = np.linalg.eigvals(model.jacobian(0.0, np.zeros(len(model.nominal)), sliding=False))
     oscillating = eigenvalues[eigenvalues.imag > 0]
     omega = np.abs(oscillating)
@@ -33,7 +34,7 @@ def periodic_start(system, parameters=None):
 def linear_response(system, parameters=None):
     """The complex amplitudes of the state (positions, then velocities) in the linearised
     system's periodic response to the rock, a sin(omega t) = Im(a e^{i omega t})."""
-    model = make(system, parameters)
+    model = make(system, check_values(system, parameters))
     n = len(model.nominal)
     omega, a = model.rock.omega, model.rock.amplitude
     if omega == 0 or a == 0:

@@ -18,6 +18,9 @@ from collections.abc import Iterable, Mapping, Sized
 from dataclasses import dataclass
 from functools import lru_cache
 
+from .catalog import FMUS, description, model_variables, systems
+from .lumped import make, start_names
+
 # What one run may record: rows x about ten columns x 8 bytes, ~1 GB. A longer run is refused
 # before it starts; a coarser output interval makes it fit.
 MAX_ROWS = 10_000_000
@@ -53,8 +56,6 @@ def declaration(name, variable, strict=False):
 def declared(system):
     """``{name: Declared}`` of ``system``: its top-level parameters first, then its components',
     as its system FMU declares them (the strict lower bounds from its coupling description)."""
-    from .master.coupling import FMUS, description, model_variables
-
     coupling = description(system)
     variables = model_variables(FMUS / f"{system}.fmu")
     strict = set(coupling["strict"])
@@ -63,8 +64,6 @@ def declared(system):
 
 def check_system(system):
     """``system`` if it names one of our systems, or ValueError naming the ones there are."""
-    from .master.coupling import systems
-
     known = systems()
     if isinstance(system, str) and system in known:
         return system
@@ -128,10 +127,8 @@ UNCOUPLED = ("rpm", "amplitude", "zeta")
 
 
 def check_physics(system, values):
-    """The physics' limits of an already checked set of values: the reference model is built
-    from them (it knows the top-level names and the start state)."""
-    from .reference.systems import make, start_names
-
+    """The physics' limits of an already checked set of values: the lumped model is built from
+    them (it knows the top-level names and the start state)."""
     own = set(start_names(system))
     make(system, {n: v for n, v in values.items() if "." not in n or n in own})
 

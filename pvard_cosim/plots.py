@@ -156,7 +156,7 @@ def _modal_speeds(system, rows, top):
     """The rotary speeds of the natural frequencies, up to ``top``, of the parameters ``rows``
     share (their first row, rpm aside)."""
     from .modes import modes
-    from .reference.systems import DEFAULTS
+    from .lumped import DEFAULTS
 
     first = rows.iloc[0]
     parameters = {n: first[n].item() if hasattr(first[n], "item") else first[n]

@@ -15,7 +15,7 @@ of the moving mass, so the readings differ by 3-6 % in damping on the SDS."""
 
 import math
 
-from .reference.systems import make
+from .lumped import make
 
 READINGS = ("stack", "string")
 

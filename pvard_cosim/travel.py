@@ -16,7 +16,7 @@ class OutsideTravel(UserWarning):
 def strokes_of(system, parameters):
     """The stack's compression when flat (I h), and the travel the tool allows: the stack's own
     (SDS), or the LDS tool's 32 mm, which a stack of spring #1 (33 mm) reaches first."""
-    from .reference.systems import make
+    from .lumped import make
 
     model = make(system, {n: v for n, v in parameters.items() if "." not in n})  # the stack's are top-level
     if not hasattr(model, "stack"):

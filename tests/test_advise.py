@@ -16,7 +16,7 @@ from pvard_cosim.cli import main
 from pvard_cosim.interrupted import Interrupted
 from pvard_cosim.modes import modes
 from pvard_cosim.physics import weight_on_bit
-from pvard_cosim.reference.systems import make
+from pvard_cosim.lumped import make
 
 SMALL = {"I": [10, 20, 30], "J": [1, 2], "plates": [0, 4], "zeta": [0.15]}
 NAMES = list(SMALL)

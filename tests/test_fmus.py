@@ -215,7 +215,7 @@ def test_the_tools_rubbers_push_only_while_the_stack_is_compressed(instance):
     # the rings lie loose between the plates the discs press: lifted off 0.1 mm and parting,
     # the PVARDTool FMU carries nothing; pressed at rest and parting, the stack's load less b v
     # (the reference's law, tests/test_reference.py)
-    from pvard_cosim.reference.systems import make
+    from pvard_cosim.lumped import make
 
     model = make("CompliantSDS", {})  # the FMU's defaults: I = 20, J = 1, 2 plates, zeta = 0.15
     moving = {"flange_a.v": -0.01, "flange_b.v": 0.02}  # the plates part at 0.03 m/s

@@ -9,7 +9,7 @@ from pvard_cosim import reference
 from pvard_cosim.modes import modes
 from pvard_cosim.physics import DrillString, SpringStack, formation_stiffness, spring, weight_on_bit
 from pvard_cosim.physics.units import G
-from pvard_cosim.reference.systems import make
+from pvard_cosim.lumped import make
 
 
 def test_at_rest_the_reference_stays_at_the_static_equilibrium():

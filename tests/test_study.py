@@ -18,7 +18,7 @@ import pytest
 from pvard_cosim.cli import main
 from pvard_cosim.modes import modes
 from pvard_cosim.readings import reading_factor
-from pvard_cosim.reference.systems import make
+from pvard_cosim.lumped import make
 from pvard_cosim.study import NAMES
 from pvard_cosim.study.choices import BASE, PLATES, READING
 

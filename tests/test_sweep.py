@@ -16,7 +16,7 @@ from pvard_cosim import cosimulate, sweep
 from pvard_cosim.modes import modes
 from pvard_cosim.physics import spring
 from pvard_cosim.sweep.config import load
-from pvard_cosim.sweep.metrics import SETTLE, STALL_FROM, persistence, settled_time, stalled
+from pvard_cosim.analysis.steady_state import SETTLE, STALL_FROM, persistence, settled_time, stalled
 
 BASE = {"I": 20, "J": 1}
 METRICS = ["x_top_amplitude", "delta_stack_min", "delta_stack_max", "F_bit_min", "F_bit_mean", "F_bit_max",

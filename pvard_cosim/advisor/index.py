@@ -20,7 +20,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from ..reference.systems import DEFAULTS
+from ..lumped import DEFAULTS
 from ..sweep import failed
 from ..travel import strokes_of
 

@@ -29,7 +29,7 @@ from ..interrupted import Interrupted
 from ..modes import modes
 from ..parameters import check_grid, check_points, check_value, check_values, shown
 from ..progress import bar, say
-from ..reference.systems import make
+from ..lumped import make
 from .index import DEFINITION, broken, index_of
 from .rigs import rig_of
 from .robust import COLUMNS, EMPTY_COLUMN, MU_RANGE, TOLERANCES, check_box, worst_case, zero

@@ -4,15 +4,13 @@ and the FMUs' own modelDescription.xml: which FMU each child is, the links betwe
 child's parameter values from the system's, and where the system's outputs come from. No
 model is built and no sympy imported to run."""
 
-import json
 from dataclasses import dataclass, field
-from functools import lru_cache
-from importlib import resources
 from pathlib import Path
 
-from fmpy import read_model_description
+from ..catalog import FMUS, description, model_description, model_variables, system_defaults, systems
 
-FMUS = Path(str(resources.files("pvard_cosim.fmus")))
+__all__ = ["FMUS", "Link", "Plan", "description", "model_description", "model_variables", "plan", "system_defaults",
+           "system_plan", "systems"]
 
 
 @dataclass
@@ -43,39 +41,6 @@ class Plan:
     variables: dict = field(default_factory=dict)  # child -> {name: ScalarVariable}
 
 
-@lru_cache(maxsize=None)
-def systems(folder=FMUS):
-    """The names of the systems built in ``folder`` (each has its coupling description there)."""
-    return tuple(sorted(p.stem for p in Path(folder).glob("*.json")))
-
-
-@lru_cache(maxsize=None)
-def description(system, folder=FMUS):
-    """The coupling description of ``system`` in ``folder`` (read once per process)."""
-    path = Path(folder) / f"{system}.json"
-    if not path.exists():
-        raise ValueError(f"system {system!r} is not one of {', '.join(systems(folder))}")
-    return json.loads(path.read_text())
-
-
-@lru_cache(maxsize=None)
-def model_description(path):
-    """fmpy's ModelDescription of the FMU at ``path`` (read once per process)."""
-    return read_model_description(str(path))
-
-
-@lru_cache(maxsize=None)
-def model_variables(path):
-    """{name: ScalarVariable} of the FMU at ``path``."""
-    return {v.name: v for v in model_description(path).modelVariables}
-
-
-def system_defaults(system, folder=FMUS):
-    """{name: start value} of ``system``'s parameters, as its system FMU declares them."""
-    variables = model_variables(Path(folder) / f"{system}.fmu")
-    return {name: _number(variables[name]) for name in description(system, folder)["parameters"]}
-
-
 def plan(system, parameters=None, folder=FMUS):
     """Everything a master needs to co-simulate ``system`` with ``parameters``: top-level names,
     or the path of any settable parameter inside (``top.s_start``), as in the system FMU."""
@@ -94,10 +59,6 @@ def plan(system, parameters=None, folder=FMUS):
     outputs = {name: _sources(terms) for name, terms in coupling["outputs"].items()}
     links = [Link(**link, quantity="force" if link["input"].endswith(".f") else "velocity") for link in coupling["links"]]
     return Plan(system, components, links, component_parameters, outputs, variables)
-
-
-def _number(variable):
-    return int(variable.start) if variable.type == "Integer" else float(variable.start)
 
 
 def _combination(terms, values):

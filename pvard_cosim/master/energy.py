@@ -10,7 +10,7 @@ system over it (``REFUSED_SHARE`` of it) is a response no energy input can expla
 master that blows up goes from 1.1 to 100 and beyond (Jacobi at 1, 2 and 4 ms through the flat
 stack: metres of motion); one that is merely inaccurate stays below 0.09 (Jacobi at 1 ms, 10 %
 off); the interface-Jacobian master below 4e-5. Sweeps flag the inaccurate
-rows (``ENERGY_TOLERANCE``, :mod:`pvard_cosim.sweep.metrics`)."""
+rows (``ENERGY_TOLERANCE``, :mod:`pvard_cosim.analysis.steady_state`)."""
 
 import numpy as np
 

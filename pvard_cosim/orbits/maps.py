@@ -4,7 +4,7 @@ so that a periodic orbit is a fixed point. Two independent engines: the system F
 each run started from the state through the bodies' ``s_start``/``v_start`` parameters) and the
 reference ODE (Radau, a hybrid integration across the kinks).
 
-The state is that of :func:`pvard_cosim.reference.systems.start_names`: positions of the bodies
+The state is that of :func:`pvard_cosim.lumped.start_names`: positions of the bodies
 from static equilibrium (+down) [m], then their velocities [m/s].
 """
 
@@ -15,7 +15,7 @@ import pandas as pd
 
 from ..engines import ORBITS
 from ..parameters import check, check_system
-from ..reference.systems import DEFAULTS, start_names
+from ..lumped import DEFAULTS, start_names
 
 ENGINES = ORBITS
 # Integrator tolerances of a period map: its round-off must stay well below the finite-difference
@@ -107,7 +107,7 @@ class ReferenceMap(PeriodMap):
         self.models = {}
 
     def _model(self, rpm):
-        from ..reference.systems import make
+        from ..lumped import make
 
         if rpm not in self.models:
             self.models[rpm] = make(self.system, {**self.parameters, "rpm": rpm})

@@ -18,9 +18,9 @@ import numpy as np
 import pandas as pd
 
 from ..parameters import check, check_speed_range
-from ..reference.systems import DEFAULTS
-from ..sweep.duty import disc_duty
-from ..sweep.metrics import window_metrics
+from ..lumped import DEFAULTS
+from ..analysis.duty import disc_duty
+from ..analysis.steady_state import window_metrics
 from .continuation import Continuation
 from .maps import ENGINES, period_map
 from .shooting import NotConverged, linear_monodromy, linear_start, shoot
@@ -284,7 +284,7 @@ class Response:
 
 def orbit_metrics(system, parameters, pmap, orbit):
     """The sweep's metrics of ``orbit``'s revolution, its disc duty, its stability."""
-    from ..sweep import strokes_of
+    from ..travel import strokes_of
 
     revolution = orbit.revolution
     if "delta_stack" not in revolution:

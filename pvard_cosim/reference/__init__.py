@@ -6,12 +6,11 @@ import numbers
 import numpy as np
 
 from ..interrupted import Interrupted
-from ..parameters import check_run, check_time
+from ..parameters import check_run, check_time, check_values
 from ..travel import warn_outside
-from .systems import DEFAULTS, make
+from ..lumped import DEFAULTS, make
 
 RTOL = 1e-9
-ATOL = RTOL  # times each state's nominal magnitude
 # rtol allowed: tighter than 1e-13 is below Radau's floor (scipy raises it to 100 machine
 # epsilons); looser than 1e-6 the reference is no longer ten times tighter than the
 # co-simulation's interface tolerance (1e-5) it judges.
@@ -37,7 +36,7 @@ def solve(system, *, stop_time, parameters=None, output_interval=1e-3, rtol=RTOL
         raise ValueError(f"rtol = {rtol!r} must be a number in [{low:g}, {high:g}] (the reference's relative tolerance)")
     if until is not None:
         check_time("every", every)
-    model = make(system, parameters)
+    model = make(system, check_values(system, parameters))
     grid = np.arange(0.0, stop_time + output_interval / 2, output_interval)
     options = dict(method="Radau", jac=model.jacobian, rtol=rtol, atol=rtol * model.nominal, dense_output=True)
     rows = []

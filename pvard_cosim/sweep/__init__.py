@@ -27,10 +27,10 @@ from ..modes import modes, periodic_start
 from ..interrupted import Interrupted
 from ..progress import bar as progress_bar
 from ..parameters import MAX_ROWS, check_grid, check_points, check_system, check_time, shown
-from ..reference.systems import DEFAULTS, make, start_names
+from ..lumped import DEFAULTS, make, start_names
 from ..travel import OutsideTravel, strokes_of
-from .metrics import CYCLES_SETTLED, METRICS, persistence, settled_time, stalled, steady_state
-from .duty import disc_duty
+from ..analysis.steady_state import CYCLES_SETTLED, METRICS, persistence, settled_time, stalled, steady_state
+from ..analysis.duty import disc_duty
 from .store import FLAGS, Store, key, made_by
 
 ENGINES = SWEEP
@@ -61,7 +61,7 @@ def points_of(system, grid, base=None):
 
 def simulate_point(system, point, master=MASTER, step=None, engine="cosimulation", start="periodic", replace=None):
     """One point run until periodic steady state (or ``MAX_TIME``, or until it cannot settle by
-    then: :func:`~pvard_cosim.sweep.metrics.stalled`): its metrics and grid values.
+    then: :func:`~pvard_cosim.analysis.steady_state.stalled`): its metrics and grid values.
     Excited, it starts on the linearised periodic response (``start="periodic"``) and is sampled
     at a whole number (>= ``SAMPLES``) of points per revolution, no coarser than ``step``. A run
     that fails (the co-simulation diverged, an FMU refused a step) gives a row with the message in
@@ -172,7 +172,7 @@ def failed(table):
 def run(system, grid, *, base=None, master=MASTER, step=None, engine="cosimulation", start="periodic",
         scheduler=None, store=None, progress=True, bistable=True, replace=None):
     """A DataFrame with one row per grid point: the grid columns and the metrics of
-    :func:`~pvard_cosim.sweep.metrics.steady_state`. ``engine``: "cosimulation" (the component
+    :func:`~pvard_cosim.analysis.steady_state.steady_state`. ``engine``: "cosimulation" (the component
     FMUs, by ``master`` at ``step``: defaults that meet the validation targets), "fmu" (the
     system FMU) or "reference" (the reference ODE); ``start``: "periodic" or "rest". With
     ``bistable`` (the default) each row also says whether another stable orbit coexists at its

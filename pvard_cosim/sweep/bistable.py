@@ -25,7 +25,7 @@ from ..orbits.response import stable_amplitudes
 
 from ..modes import linear_response, modes
 from ..progress import bar, say
-from ..reference.systems import DEFAULTS, make
+from ..lumped import DEFAULTS, make
 from .store import key
 
 WINDOW = (0.6, 1.6)  # of the natural frequency: the continuation's speeds

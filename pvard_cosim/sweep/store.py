@@ -19,8 +19,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from .duty import DUTY_FLAGS
-from .metrics import METRICS
+from ..analysis.duty import DUTY_FLAGS
+from ..analysis.steady_state import METRICS
 
 NUMBERS = METRICS + ("simulated_time", "macro_steps", "fmu_steps")  # read back as floats (NaN allowed)
 FLAGS = ("converged", "flat", "lift_off") + DUTY_FLAGS

@@ -4,7 +4,7 @@ the cycle at the critical point, the fatigue life in cycles and hours, and the p
 import math
 
 from ..physics.fatigue import MPA, fatigue_life, preload_ok
-from ..reference.systems import make
+from ..lumped import make
 
 DUTY = ("stress_max", "stress_range", "cycles_to_failure", "hours_to_failure")  # numbers of a row
 DUTY_FLAGS = ("preload_ok", "long_life")

@@ -1,9 +1,12 @@
-"""The study's drilling systems written directly as Newton's second law, numpy only.
+"""The study's drilling systems written directly as Newton's second law, numpy only: the lumped
+model that the product uses for its checks, start states, linearisation and bounds, and that the
+reference ODE (:mod:`pvard_cosim.reference`) integrates.
 
 Independent of the equation blocks and the FMUs: the state is the position (from static
 equilibrium, +down) and velocity of each body; every element's deflection is its static
 deflection plus the difference of the positions at its ends. Only the constitutive laws of
-:mod:`pvard_cosim.physics` are shared.
+:mod:`pvard_cosim.physics` are shared. Built from values already checked
+(:mod:`pvard_cosim.parameters`): it calls no checker, and imports nothing above physics.
 """
 
 import math
@@ -40,13 +43,10 @@ def start_names(system):
     return [f"{body}.{kind}_start" for kind in ("s", "v") for body in BODIES[system]]
 
 
-def parameters_of(system, parameters):
-    """The defaults of ``system`` updated by ``parameters``, checked as every entry point checks
-    them (:mod:`pvard_cosim.parameters`); component paths other than the start state are the
-    FMUs' alone and refused here."""
-    from ..parameters import check_values
-
-    values = check_values(system, parameters)
+def parameters_of(system, values):
+    """The defaults of ``system`` updated by ``values`` (checked by the caller); component paths
+    other than the start state are the FMUs' alone and refused here."""
+    values = values or {}
     unknown = sorted(set(values) - set(DEFAULTS[system]) - set(start_names(system)))
     if unknown:
         raise ValueError(f"the reference {system} models no parameter {', '.join(unknown)}; it has "
@@ -291,8 +291,9 @@ class LDS(Compliant):
 
 
 def make(system, parameters=None):
-    """The equations of ``system`` with ``parameters`` (the FMU's top-level names); a limit of
-    the physics that they break is refused with the setting that breaks it."""
+    """The equations of ``system`` with ``parameters`` (the FMU's top-level names, values checked
+    by :func:`pvard_cosim.parameters.check_values`); a limit of the physics that they break is
+    refused with the setting that breaks it."""
     p = parameters_of(system, parameters)
     try:
         return _build(system, p)

@@ -40,10 +40,10 @@ def compare(old, new):
             continue
         x, y = a[column], b[column]
         if x.dtype.kind in "fib" and y.dtype.kind in "fib":
-            both = ~(x.isna() & y.isna())
-            gap = (x.astype(float) - y.astype(float)).abs()[both]
-            if len(gap) and (gap.isna().any() or gap.max() > 0):
-                differ.append(f"{column} {gap.max():.3g}")
+            x, y = x.astype(float), y.astype(float)
+            unequal = ~((x == y) | (x.isna() & y.isna()))  # equal infinities are equal
+            if unequal.any():
+                differ.append(f"{column} {(x - y).abs()[unequal].max():.3g}")
         else:
             unequal = x.fillna("").astype(str) != y.fillna("").astype(str)
             if unequal.any():

@@ -133,6 +133,11 @@ def check_physics(system, values):
     make(system, {n: v for n, v in values.items() if "." not in n or n in own})
 
 
+def plain(value):
+    """A NumPy scalar (a table's cell) as the Python number it holds; anything else as it is."""
+    return value.item() if hasattr(value, "item") else value
+
+
 def shown(value):
     """``value`` as an error message shows it: its repr, cut short where long or deeply nested."""
     return reprlib.repr(value)

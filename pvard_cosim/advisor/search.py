@@ -27,7 +27,7 @@ import pandas as pd
 from .. import sweep
 from ..interrupted import Interrupted
 from ..modes import modes
-from ..parameters import check_grid, check_points, check_value, check_values, shown
+from ..parameters import check_grid, check_points, check_value, check_values, plain, shown
 from ..progress import bar, say
 from ..lumped import make
 from .index import DEFINITION, broken, index_of
@@ -210,13 +210,20 @@ class Search:
         best = self.table.sort_values("index", ascending=False).drop_duplicates(self.names).head(REFINE)
         fine = []
         for _, row in best.iterrows():
-            setting = {n: _plain(row[n]) for n in self.names}
+            setting = self._setting(row)
             natural = _mode(self.system, {**setting, **self.fixed})[0]
             span = min((self.targets.high - self.targets.low) / 8, REACH / 2 * natural)
             for r in np.linspace(max(self.targets.low, row["rpm"] - span), min(self.targets.high, row["rpm"] + span), FINE):
                 fine.append({**setting, **self.fixed, "rpm": float(round(r))})
-        known = {(*(_plain(r[n]) for n in self.names), float(r["rpm"])) for _, r in self.table.iterrows()}
+        known = self._known()
         self.evaluate([p for p in _unique(fine) if (*(p[n] for n in self.names), p["rpm"]) not in known])
+
+    def _setting(self, row):
+        return {n: plain(row[n]) for n in self.names}
+
+    def _known(self):
+        """(setting values..., rpm) of every row run so far."""
+        return {(*self._setting(r).values(), float(r["rpm"])) for _, r in self.table.iterrows()}
 
     def group(self, rpm):
         """The rig speed a candidate is judged against: its own, or the whole range."""
@@ -306,7 +313,7 @@ class Search:
 
     def _call(self, stage, label, bound):
         row = self.table.loc[label]
-        setting = {**{n: _plain(row[n]) for n in self.names}, **self.fixed}
+        setting = {**self._setting(row), **self.fixed}
         rpm = float(row["rpm"])
         key = json.dumps({"stage": stage, "setting": setting, "rpm": rpm, "hours": self.hours, "box": self.box.key()},
                          sort_keys=True)
@@ -333,9 +340,9 @@ class Search:
             if (rows["worst_index"] > 0).any():
                 continue
             best = rows[rows["index"] > 0].sort_values("index", ascending=False).drop_duplicates(self.names)
-            points, known = [], {(*(_plain(r[n]) for n in self.names), float(r["rpm"])) for _, r in self.table.iterrows()}
+            points, known = [], self._known()
             for _, row in best.head(NEIGHBOURS).iterrows():
-                setting = {n: _plain(row[n]) for n in self.names}
+                setting = self._setting(row)
                 for change, moved in self.rig.neighbours(setting):
                     point = {**moved, **self.fixed, "rpm": float(row["rpm"])}
                     if (*(point[n] for n in self.names), point["rpm"]) in known or not _feasible(self.system, point):
@@ -366,9 +373,6 @@ def _unique(points):
     return kept
 
 
-def _plain(value):
-    return value.item() if hasattr(value, "item") else value
-
 
 def _with_parts(system, rig, table, names):
     """``table`` with the parts each row's setting means on ``rig``: the ``disc`` (catalogue
@@ -379,12 +383,12 @@ def _with_parts(system, rig, table, names):
         return table
     parts = {}
     for _, row in table.drop_duplicates(names).iterrows():
-        setting = {n: _plain(row[n]) for n in names}
+        setting = {n: plain(row[n]) for n in names}
         model = make(system, {**setting, "amplitude": float(row["amplitude"])})
         height = rig.stack_height(setting)
         parts[json.dumps(setting, sort_keys=True)] = {
             "disc": rig.disc(setting), "rubber_damping": model.b * rig.rubbers, "rubbers": rig.rubbers,
             "stack_height": height * 1e3, **({"fits": height <= rig.stack_space} if math.isfinite(rig.stack_space) else {})}
-    keys = [json.dumps({n: _plain(r[n]) for n in names}, sort_keys=True) for _, r in table.iterrows()]
+    keys = [json.dumps({n: plain(r[n]) for n in names}, sort_keys=True) for _, r in table.iterrows()]
     added = pd.DataFrame([parts[k] for k in keys], index=table.index)
     return pd.concat([table.drop(columns=[c for c in added if c in table]), added], axis=1)

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from ..parameters import plain
 from .index import broken
 
 RANKS = {"recommended": 0, "survives": 1, "bounded": 2, "not judged": 3, "rejected": 4, "nominal": 1}
@@ -100,11 +101,8 @@ def verdicts(rig, targets, table, names):
 
 
 def _said(speed, row, text):
-    return {"rpm": speed, "setting": None if row is None else {k: _plain(v) for k, v in row.items()}, "text": text}
+    return {"rpm": speed, "setting": None if row is None else {k: plain(v) for k, v in row.items()}, "text": text}
 
-
-def _plain(value):
-    return value.item() if hasattr(value, "item") else value
 
 
 def setting_in_parts(rig, row, names, fixed):
@@ -118,7 +116,7 @@ def setting_in_parts(rig, row, names, fixed):
     rubbers = (f"{rig.rubbers} rubbers of b = {row['rubber_damping']:.0f} N s/m each in series "
                f"(zeta = {row['zeta']:g})")
     extra = [n for n in names if n not in ("I", "J", "plates", "wob", "zeta", "spring")]
-    others = "".join(f", {n} = {_plain(row[n]):g}" for n in extra)
+    others = "".join(f", {n} = {plain(row[n]):g}" for n in extra)
     speed = "" if fixed else f", at {row['rpm']:g} rpm"
     return f"{discs}), {load}, {rubbers}{others}{speed}"
 

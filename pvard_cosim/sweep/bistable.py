@@ -26,6 +26,7 @@ from ..orbits.response import stable_amplitudes
 from ..modes import linear_response, modes
 from ..progress import bar, say
 from ..lumped import DEFAULTS, make
+from ..parameters import plain
 from .store import key
 
 WINDOW = (0.6, 1.6)  # of the natural frequency: the continuation's speeds
@@ -40,13 +41,10 @@ def settings_of(table, names):
     (``names``: the sweep's parameters)."""
     found = {}
     for index, row in table.iterrows():
-        setting = {n: _plain(row[n]) for n in names if n != "rpm"}
+        setting = {n: plain(row[n]) for n in names if n != "rpm"}
         found.setdefault(key(setting), (setting, []))[1].append(index)
     return found
 
-
-def _plain(value):
-    return value.item() if hasattr(value, "item") else value
 
 
 def may_fold(system, setting, rows):

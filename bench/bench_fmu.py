@@ -17,7 +17,7 @@ import numpy as np
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 
-FMU = str(Path(__file__).resolve().parents[1] / "fmus" / "CompliantSDS.fmu")
+FMU = str(Path(__file__).resolve().parents[1] / "pvard_cosim" / "fmus" / "CompliantSDS.fmu")
 # 1 ms outputs (at 10 ms, with the study's impulsive start, ramp = 0, fmpy's CVODE stops in the ring).
 STOP, INTERVAL = 10.0, 1e-3
 

@@ -27,7 +27,7 @@ from pvard_cosim.master import cosimulate
 from pvard_cosim.master.stepper import LIBRARY
 from pvard_cosim.validation import amplitude
 
-FMUS = Path(__file__).resolve().parents[1] / "fmus"
+from pvard_cosim.catalog import FMUS
 FLAT = {"amplitude": 2e-3}
 
 

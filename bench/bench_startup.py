@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from pvard_cosim.master.coupling import FMUS
+from pvard_cosim.catalog import FMUS
 
 SYSTEM_FMU = str(FMUS / "CompliantSDS.fmu")
 BIN = Path(sys.executable).parent

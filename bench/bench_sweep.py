@@ -25,7 +25,9 @@ import numpy as np
 
 from pvard_cosim import sweep
 from pvard_cosim.master import cosimulate, simulate_system_fmu
-from pvard_cosim.master.coupling import plan, system_plan
+from pvard_cosim.master.algorithms import DEFAULT as MASTER
+from pvard_cosim.master.excitation import sampling_step
+from pvard_cosim.master.plan import plan, system_plan
 from pvard_cosim.master.instances import slave
 from pvard_cosim.modes import periodic_start
 
@@ -60,7 +62,7 @@ def integrator_steps(rows):
     drill = system = 0
     for _, row in rows.iterrows():
         point = {**BASE, "zeta": row["zeta"], "rpm": row["rpm"]}
-        interval = sweep.sampling_step(60 / point["rpm"], 1e-3)
+        interval = sampling_step(60 / point["rpm"], 1e-3)
         given = {**point, **periodic_start("CompliantSDS", point)}
         cosimulate("CompliantSDS", parameters=given, step=interval, stop_time=row["simulated_time"])
         drill += accepted_steps(drill_fmu)
@@ -73,10 +75,12 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--speeds", type=int, default=61, help="rotary speeds between 0 and 600 rpm (default 61)")
     parser.add_argument("--zetas", type=int, default=len(ZETAS))
+    parser.add_argument("--save", action="store_true", help="write the measured cost per point into the estimate a "
+                        "sweep prints before it starts (pvard_cosim/sweep/costs.json)")
     args = parser.parse_args()
     grid = {"zeta": ZETAS[: args.zetas], "rpm": np.linspace(0, 600, args.speeds).tolist()}
     points = args.zetas * args.speeds
-    print(f"Figure 33: {args.zetas} zeta x {args.speeds} speeds = {points} points, default master ({sweep.MASTER}), "
+    print(f"Figure 33: {args.zetas} zeta x {args.speeds} speeds = {points} points, default master ({MASTER}), "
           f"2-core local process pool")
 
     cosim, table = timed(grid)
@@ -126,11 +130,34 @@ def main():
     print(f"  RODAS4 steps on the sample: DrillString FMU {drill}, system FMU {system_steps}   ratio "
           f"{drill / system_steps:.2f}   {verdict(drill / system_steps <= 3)} (<= 3)")
 
+    if args.save:
+        save_costs(points, len(co_rows), cosim, system, ref_sample)
+
     small = {"zeta": grid["zeta"], "rpm": [r for r in grid["rpm"] if r % 100 == 0]}
     one, _ = timed(small, scheduler=_cluster(1))
     two, _ = timed(small, scheduler=_cluster(2))
     print(f"\n  Dask LocalCluster on {len(small['zeta']) * len(small['rpm'])} points: 1 worker {one:.1f} s, 2 workers "
           f"{two:.1f} s, speed-up {one / two:.2f}")
+
+
+def save_costs(points, sampled, cosim, system, reference):
+    """Seconds of one core per point on each engine, from this run's wall times on the local pool
+    (one worker per core), into the file the sweep's estimate reads."""
+    import json
+    import os
+
+    from pvard_cosim.sweep.runner import COSTS
+
+    cores = os.cpu_count() or 1
+    seconds = {"cosimulation": cosim * cores / points, "fmu": system * cores / points,
+               "reference": reference * cores / sampled}
+    COSTS.write_text(json.dumps({
+        "about": f"Seconds of one core per point at the inferred operating point, for the estimate a sweep prints "
+                 f"before it starts; written by `python bench/bench_sweep.py --save` from its Figure 33 run on a "
+                 f"{cores}-core machine ({points} points: {cosim:.1f} s co-simulated, {system:.1f} s system FMU; the "
+                 f"reference {reference:.0f} s for {sampled} points).",
+        "core_seconds": {engine: float(f"{value:.2g}") for engine, value in seconds.items()}}, indent=2) + "\n")
+    print(f"  saved {COSTS}: " + ", ".join(f"{e} {v:.2g} s" for e, v in seconds.items()))
 
 
 def _cluster(workers):

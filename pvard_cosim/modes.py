@@ -7,6 +7,7 @@ regularisation of its sign would put a steep viscous term at rest that hides eve
 import numpy as np
 import pandas as pd
 
+from .physics import excitation
 from .lumped import make, start_names
 from .parameters import check_values
 
@@ -20,7 +21,7 @@ def modes(system, parameters=None):
     omega = np.abs(oscillating)
     order = np.argsort(omega)
     omega, zeta = omega[order], -oscillating.real[order] / omega[order]
-    return pd.DataFrame({"omega": omega, "f": omega / (2 * np.pi), "rpm": omega / (2 * np.pi) * 60 / model.rock.lobes,
+    return pd.DataFrame({"omega": omega, "f": omega / (2 * np.pi), "rpm": excitation.rpm_of(omega, model.rock.lobes),
                          "zeta": zeta})
 
 

@@ -4,7 +4,6 @@ import math
 import textwrap
 
 import matplotlib
-import pandas as pd
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -91,7 +90,7 @@ def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=N
     left out. With ``system`` (a name, or True to read it from the table's ``system`` column)
     and x = rpm, each curve's natural frequencies (linearised at static equilibrium) are drawn
     as dotted lines in its colour."""
-    from .sweep import failed
+    from .sweep.point import failed
 
     panel_values = sorted(table[panels].unique()) if panels else [None]
     fig, axes = plt.subplots(1, len(panel_values), figsize=(6.4 * len(panel_values), 4.6), squeeze=False)
@@ -178,7 +177,7 @@ def operating_map(table, path, system, x, y, ridge=None):
     tool's travel, bit bounce (negative bit force), stack lift-off, a limited fatigue life (below
     the standard's 2e6-cycle long-life line), or none of these. ``ridge``: (x, y) pairs of the
     natural frequency, drawn as a line."""
-    from .sweep.maps import OUTCOMES, outcomes
+    from .sweep.operating_map import OUTCOMES, outcomes
 
     colours = ["tab:gray", "black", "tab:orange", "tab:red", "tab:purple", "tab:blue", "tab:olive", "tab:brown",
                "tab:green"]

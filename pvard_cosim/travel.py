@@ -8,8 +8,10 @@ import warnings
 
 import numpy as np
 
+from .errors import PvardWarning
 
-class OutsideTravel(UserWarning):
+
+class OutsideTravel(PvardWarning):
     """A run's stack went beyond what any tool allows."""
 
 

@@ -7,7 +7,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Model, FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.logging import addLoggerProxy
 
-FMUS = Path(__file__).resolve().parents[1] / "fmus"
+from pvard_cosim.catalog import FMUS
 SYSTEM_FMUS = ["RigidSDS", "CompliantSDS", "CompliantLDS"]
 COMPONENT_FMUS = ["TopDrive", "PVARDTool", "DrillString", "BitRock"]
 

@@ -13,7 +13,7 @@ from pvard_cosim import sweep
 from pvard_cosim.advisor import CONSTRAINTS, MU_RANGE, RIGS, TOLERANCES, Box, RigWarning, advise, index_of, recheck
 from pvard_cosim.advisor.search import REACH, Search
 from pvard_cosim.cli import main
-from pvard_cosim.interrupted import Interrupted
+from pvard_cosim.errors import Interrupted
 from pvard_cosim.modes import modes
 from pvard_cosim.physics import weight_on_bit
 from pvard_cosim.lumped import make

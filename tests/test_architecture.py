@@ -9,10 +9,15 @@ import pvard_cosim
 
 ROOT = Path(pvard_cosim.__file__).parent
 # What must never import the reference: the checks of values and the model they are built from,
-# and what a run's rows mean (a fault in the reference would bias them and their validation alike).
-INDEPENDENT = ("pvard_cosim.parameters", "pvard_cosim.lumped", "pvard_cosim.analysis", "pvard_cosim.modes",
-               "pvard_cosim.travel", "pvard_cosim.advisor.index", "pvard_cosim.advisor.search",
-               "pvard_cosim.advisor.robust", "pvard_cosim.master", "pvard_cosim.physics", "pvard_cosim.catalog")
+# what a run's rows mean, and every analysis (a fault in the reference would bias them and their
+# validation alike).
+INDEPENDENT = ("pvard_cosim.parameters", "pvard_cosim.catalog", "pvard_cosim.lumped", "pvard_cosim.analysis",
+               "pvard_cosim.modes", "pvard_cosim.travel", "pvard_cosim.master", "pvard_cosim.physics",
+               "pvard_cosim.execution", "pvard_cosim.sweep", "pvard_cosim.orbits", "pvard_cosim.advisor",
+               "pvard_cosim.study")
+# Who may: the loader of an engine named by the user (engines.py), the validation, the command
+# line's --reference.
+ALLOWED = {"pvard_cosim.engines", "pvard_cosim.validation", "pvard_cosim.cli.verbs"}
 
 
 def module_of(path):
@@ -100,4 +105,7 @@ def test_the_product_path_never_imports_the_reference():
     offenders = {m: sorted(t for t in targets if t.startswith("pvard_cosim.reference"))
                  for m, targets in edges.items() if m.startswith(INDEPENDENT)}
     assert {m: t for m, t in offenders.items() if t} == {}
+    importers = {m for m, targets in edges.items() if not m.startswith("pvard_cosim.reference")
+                 and any(t.startswith("pvard_cosim.reference") for t in targets)}
+    assert importers <= ALLOWED, sorted(importers - ALLOWED)
     assert "pvard_cosim.lumped" in edges and "pvard_cosim.reference" in edges  # the graph reads both

@@ -74,7 +74,7 @@ def test_a_point_that_fails_while_running_becomes_an_error_row(monkeypatch):
     def singular(system, point):
         raise np.linalg.LinAlgError("Singular matrix")
 
-    monkeypatch.setattr(sweep, "modes", singular)
+    monkeypatch.setattr(sweep.point, "modes", singular)
     row = sweep.simulate_point("CompliantSDS", {"rpm": 200.0})
     assert row["error"] == "LinAlgError: Singular matrix" and math.isnan(row["x_top_amplitude"])
     assert not row["converged"]

@@ -78,7 +78,7 @@ def test_a_step_below_the_clocks_resolution_is_taken(tmp_path):
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    path = os.path.join(os.path.dirname(__file__), "..", "fmus", "CompliantSDS.fmu")
+    path = os.path.join(os.path.dirname(__file__), "..", "pvard_cosim", "fmus", "CompliantSDS.fmu")
     description = read_model_description(path)
     fmu = FMU2Slave(guid=description.guid, unzipDirectory=extract(path, str(tmp_path)), instanceName="tiny",
                     modelIdentifier=description.coSimulation.modelIdentifier)
@@ -188,7 +188,7 @@ def test_the_lds_advisor_checks_its_settings_too():
     (["advise", "CompliantSDS", "--setting", "foo=1,2"], r"CompliantSDS has no parameter 'foo'"),
     (["advise", "CompliantSDS", "--amplitude", "nan"], r"amplitude = nan is outside the allowed range"),
     (["advise", "CompliantSDS", "--setting", "I=1:10000000"], r"settings\['I'\] has more than 1e\+04 values"),
-    (["simulate", "Foo"], r"'Foo' is not one of RigidSDS, CompliantSDS, CompliantLDS"),
+    (["simulate", "Foo"], r"'Foo' is not one of CompliantLDS, CompliantSDS, RigidSDS"),
     (["simulate", "CompliantSDS", "--set", "rpm=20000", "--set", "lobes=12", "--step", "1e-3"],
      r"step = 0.001 s gives 0.25 samples per period"),
     (["simulate", "CompliantSDS", "--reference", "--step", "0.05"], r"--step and --tolerance are the co-simulation's"),

@@ -10,7 +10,7 @@ from fmpy import simulate_fmu
 
 from fmu_helpers import fmu_path
 from pvard_cosim import cosimulate, reference
-from pvard_cosim.archives import check_members
+from pvard_cosim.support.archives import check_members
 from pvard_cosim.master import Diverged, export_ssp, master_class, plan
 from pvard_cosim.master.instances import FMUError
 from pvard_cosim.validation import CASES, amplitude

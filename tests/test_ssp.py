@@ -13,7 +13,7 @@ import pytest
 from pvard_cosim import cosimulate, sweep
 from pvard_cosim.cli import main
 from pvard_cosim.master import SSPError
-from pvard_cosim.master.coupling import FMUS, plan
+from pvard_cosim.master.plan import plan
 
 pythonfmu = pytest.importorskip("pythonfmu.builder")
 

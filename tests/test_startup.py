@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from pvard_cosim import cosimulate
-from pvard_cosim.master.coupling import FMUS, plan
+from pvard_cosim.catalog import FMUS
+from pvard_cosim.master.plan import plan
 
 BUILD_TIME = ("sympy", "networkx", "matplotlib")
 

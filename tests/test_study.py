@@ -20,7 +20,7 @@ from pvard_cosim.modes import modes
 from pvard_cosim.readings import reading_factor
 from pvard_cosim.lumped import make
 from pvard_cosim.study import NAMES
-from pvard_cosim.study.choices import BASE, PLATES, READING
+from pvard_cosim.study.operating_point import BASE, PLATES
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 # .ci/run installs Chromium and sets this: there a missing browser fails the test, not skips it

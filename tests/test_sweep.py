@@ -13,9 +13,11 @@ import pandas as pd
 import pytest
 
 from pvard_cosim import cosimulate, sweep
+from pvard_cosim.master.excitation import sampling_step
 from pvard_cosim.modes import modes
 from pvard_cosim.physics import spring
 from pvard_cosim.sweep.config import load
+from pvard_cosim.travel import strokes_of
 from pvard_cosim.analysis.steady_state import SETTLE, STALL_FROM, persistence, settled_time, stalled
 
 BASE = {"I": 20, "J": 1}
@@ -189,7 +191,7 @@ def test_a_periodic_start_reaches_the_steady_state_of_a_long_run_from_rest_soone
     point = {"zeta": 0.15, "rpm": 200.0}
     rows = {start: sweep.simulate_point("CompliantSDS", point, start=start) for start in sweep.STARTS}
     assert rows["periodic"]["simulated_time"] < rows["rest"]["simulated_time"]
-    long = cosimulate("CompliantSDS", stop_time=30.0, parameters=point, step=sweep.sampling_step(0.3, 1e-3))
+    long = cosimulate("CompliantSDS", stop_time=30.0, parameters=point, step=sampling_step(0.3, 1e-3))
     last = long[long["time"] >= 30.0 - 0.3 - 1e-9]
     assert rows["periodic"]["x_top_amplitude"] == pytest.approx(np.ptp(last["x_top"]) / 2, rel=SETTLE)
 
@@ -255,7 +257,7 @@ def test_the_lds_stack_goes_flat_at_its_own_stroke_and_is_limited_by_the_tools_3
     # Table 6 discs, I in series (spring #4 fits the 5 in of stack space 15 high): #1's stack
     # (33 mm) is longer than the tool's travel (32 mm, chapter 6), so the tool runs out of
     # stroke first; #2-#4 go flat inside it
-    flat_at, travel = sweep.strokes_of("CompliantLDS", {"spring": number, "I": series, "wob": 5e3})
+    flat_at, travel = strokes_of("CompliantLDS", {"spring": number, "I": series, "wob": 5e3})
     assert flat_at == pytest.approx(series * spring(f"LDS-{number}").free_height)
     assert travel == 32e-3
     assert (flat_at > travel) == (number == 1)

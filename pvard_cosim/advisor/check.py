@@ -7,9 +7,9 @@ the friction's regularisation makes it stiff)."""
 import numpy as np
 import pandas as pd
 
-from .. import sweep
+from ..execution.workers import Workers
 from ..orbits import frequency_response
-from ..orbits.maps import period_map
+from ..orbits.period_map import period_map
 from ..orbits.response import orbit_metrics, stable_orbits
 from ..orbits.shooting import Orbit
 from .index import index_of
@@ -32,7 +32,7 @@ def recheck(system, setting, rpm, box=Box(), hours=100.0, engine="fmu", schedule
     calls = [(system, corner.parameters, box.interval(rpm), hours, engine, corner.where(box))
              for corner in box.samples(setting)]
     found = []
-    with sweep.Workers(scheduler) as workers:
+    with Workers(scheduler) as workers:
         for call, result in workers.run(_corner, calls):
             if isinstance(result, BaseException):
                 raise RuntimeError(f"{call[-1]}: the worker died ({result})")

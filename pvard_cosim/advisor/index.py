@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from ..lumped import DEFAULTS
-from ..sweep import failed
+from ..sweep.point import failed
 from ..travel import strokes_of
 
 CONSTRAINTS = ("flat", "lift_off", "bit_contact_lost", "over_stroke", "fatigue_limited")

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from ..physics import SPRINGS
 from ..physics.rig import LDS_RUBBERS, LDS_STACK_SPACE, SDS_RUBBERS
 from ..physics.stack import stack_length
+from ..errors import PvardWarning
 
 # The rubbers' damping ratios a setting takes: the study's range runs from neoprene's 0.05 (its
 # default) to critical damping (Table 2, 0.05-1.00); the search takes the first three, and a
@@ -33,7 +34,7 @@ LDS_RPM = (1.0, 1000.0)
 SDS_SPEEDS = (300.0, 600.0)
 
 
-class RigWarning(UserWarning):
+class RigWarning(PvardWarning):
     """A speed asked for that the rig cannot run: advised as asked, said once."""
 
 

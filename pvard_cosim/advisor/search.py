@@ -18,34 +18,27 @@ import heapq
 import itertools
 import json
 import math
-from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from .. import sweep
-from ..interrupted import Interrupted
-from ..modes import modes
-from ..parameters import check_grid, check_points, check_value, check_values, plain, shown
-from ..progress import bar, say
-from ..lumped import make
-from .index import DEFINITION, broken, index_of
+from ..execution.workers import Workers
+from ..errors import Interrupted
+from ..parameters import check_points, check_values, plain, shown
+from ..support.progress import bar, say
+from .index import DEFINITION, index_of
+from .plan import REACH, feasible, mode_of, plan, ranges_of, unique, with_parts
 from .rigs import rig_of
 from .robust import COLUMNS, EMPTY_COLUMN, MU_RANGE, TOLERANCES, check_box, worst_case, zero
 from .store import Judgements
 from .verdicts import order, verdicts
 
-REACH = 0.15  # of a setting's natural frequency: the speeds its resonance can reach (and the bandwidth)
 REFINE = 5    # best settings of a range refined
 FINE = 9      # speeds of the refinement, over half the reach around the best
-NEAREST = 5   # settings run at a rig speed that no setting's resonance reaches: the nearest
 NEIGHBOURS = 3  # best nominal settings whose neighbours are tried where none survives
 MAX_JUDGED = 200  # candidates judged per rig speed at most (the bound stops far sooner)
-# settings searched at most: each is checked by the physics (~6 ms) and linearised before any
-# run, so 1e4 take about a minute before the first co-simulation (the default SDS search is 1323)
-MAX_SETTINGS = 10_000
-GIVEN_APART = {"rpm": "rpm (or speeds)", "amplitude": "amplitude", "mu_e": "mu_range", "mu_s": "mu_range"}
 
 
 def advise(system, *, rpm=None, speeds=None, hours=100.0, amplitude=0.5e-3, settings=None, mu_range=MU_RANGE,
@@ -75,7 +68,7 @@ def advise(system, *, rpm=None, speeds=None, hours=100.0, amplitude=0.5e-3, sett
         raise ValueError(f"hours = {shown(hours)} must be a finite number of hours > 0")
     box = check_box(rpm_tolerance, zeta_tolerance, amplitude_tolerance, mu_range)
     fixed = check_values(system, {"amplitude": amplitude, "mu_e": box.nominal_mu, "mu_s": box.nominal_mu})
-    ranges = _ranges(system, rig, settings)
+    ranges = ranges_of(system, rig, settings)
     names = list(ranges)
     folder = None if store is None else Path(store)
     points_store = None if folder is None else folder / f"advice_{system}_points.csv"
@@ -89,7 +82,7 @@ def advise(system, *, rpm=None, speeds=None, hours=100.0, amplitude=0.5e-3, sett
             refusal = refusal or error
     if not feasible:
         raise ValueError(f"none of the {len(candidates)} settings is feasible; the first: {refusal}")
-    planned = _plan(system, feasible, targets)
+    planned = plan(system, feasible, targets)
     search = Search(system, rig, targets, names, fixed, hours, box, scheduler, progress, points_store, judgements)
     try:
         search.evaluate([{**s, "rpm": r} for s, speeds in planned for r in speeds])
@@ -99,11 +92,11 @@ def advise(system, *, rpm=None, speeds=None, hours=100.0, amplitude=0.5e-3, sett
             search.judge()
             if neighbours:
                 search.neighbours()
-    except KeyboardInterrupt as stopped:
+    except KeyboardInterrupt:
         kept = f"; what was computed is in {folder} and a rerun resumes" if folder else ""
         raise Interrupted(f"advise interrupted after {len(search.table)} points and {search.screened} boxes judged{kept}",
                           search.table) from None
-    table = order(_with_parts(system, rig, search.table, names), targets, robust)
+    table = order(with_parts(system, rig, search.table, names), targets, robust)
     table.attrs.update(rig=targets.attrs(), verdicts=verdicts(rig, targets, table, names) if robust else [],
                        settings=len(candidates), infeasible=len(candidates) - len(feasible),
                        pruned=sum(not speeds for _, speeds in planned), evaluated=int((~table["neighbour"]).sum()),
@@ -112,62 +105,6 @@ def advise(system, *, rpm=None, speeds=None, hours=100.0, amplitude=0.5e-3, sett
                        box=box.key(), tolerances={"rpm": box.rpm, "zeta": box.zeta, "amplitude": box.amplitude},
                        mu=box.mu, names=names)
     return table
-
-
-def _ranges(system, rig, settings):
-    """The values searched per setting: the rig's, updated by ``settings``; every name a
-    parameter of ``system`` other than those advise takes apart, every value checked as every
-    entry point checks it, and at most MAX_SETTINGS combinations."""
-    ranges = dict(rig.search)
-    if settings is not None and not isinstance(settings, Mapping):
-        raise ValueError(f"settings = {shown(settings)} must be a table of parameter -> list of values")
-    if settings:
-        for name in settings:
-            if name in GIVEN_APART:
-                raise ValueError(f"settings: {name} is advise's own argument {GIVEN_APART[name]}, not a tool setting")
-        ranges.update(check_grid(settings, MAX_SETTINGS, "settings"))
-    for name, values in ranges.items():
-        for value in values:
-            check_value(system, name, value)
-    count = math.prod(len(v) for v in ranges.values())
-    if count > MAX_SETTINGS:
-        raise ValueError(f"the search has {count:.3g} settings; at most {MAX_SETTINGS:.0e}: narrow a setting's values")
-    return ranges
-
-
-def _plan(system, feasible, targets):
-    """[(setting, the speeds it is run at)] : where its resonance reaches (none: pruned). A rig
-    speed that no setting reaches gets the ``NEAREST`` settings whose resonance lies nearest it."""
-    naturals = [(s, *_mode(system, s)) for s in feasible]
-    planned = [(s, reach(targets, natural, band)) for s, natural, band in naturals]
-    if targets.fixed:
-        for speed in targets.speeds:
-            if not any(speed in speeds for _, speeds in planned):
-                nearest = sorted(range(len(naturals)), key=lambda k: abs(naturals[k][1] - speed))[:NEAREST]
-                for k in nearest:
-                    planned[k] = (planned[k][0], sorted({*planned[k][1], speed}))
-    return planned
-
-
-def _mode(system, setting):
-    """(natural frequency [rpm], half-power bandwidth [rpm]) of the setting's slowest mode."""
-    mode = modes(system, setting).iloc[0]
-    return float(mode["rpm"]), float(2 * mode["zeta"] * mode["rpm"])
-
-
-def reach(targets, natural, band):
-    """The speeds of ``targets`` a resonance at ``natural`` (half-power bandwidth ``band``) can
-    reach: a rig's fixed speeds inside its window, or five whole rpm across the window's part
-    of a range (its ends, the natural frequency, and half-way between)."""
-    low, high = natural * (1 - REACH) - band, natural * (1 + REACH) + band
-    if targets.fixed:
-        return [s for s in targets.speeds if low <= s <= high]
-    low, high = max(low, targets.low), min(high, targets.high)
-    if low > high:
-        return []
-    centre = min(max(natural, low), high)
-    return sorted({float(np.clip(round(r), targets.low, targets.high))
-                   for r in (low, (low + centre) / 2, centre, (centre + high) / 2, high)})
 
 
 class Search:
@@ -211,12 +148,12 @@ class Search:
         fine = []
         for _, row in best.iterrows():
             setting = self._setting(row)
-            natural = _mode(self.system, {**setting, **self.fixed})[0]
+            natural = mode_of(self.system, {**setting, **self.fixed})[0]
             span = min((self.targets.high - self.targets.low) / 8, REACH / 2 * natural)
             for r in np.linspace(max(self.targets.low, row["rpm"] - span), min(self.targets.high, row["rpm"] + span), FINE):
                 fine.append({**setting, **self.fixed, "rpm": float(round(r))})
         known = self._known()
-        self.evaluate([p for p in _unique(fine) if (*(p[n] for n in self.names), p["rpm"]) not in known])
+        self.evaluate([p for p in unique(fine) if (*(p[n] for n in self.names), p["rpm"]) not in known])
 
     def _setting(self, row):
         return {n: plain(row[n]) for n in self.names}
@@ -293,7 +230,7 @@ class Search:
             return None
 
         flying = set()
-        with sweep.Workers(self.scheduler) as workers:
+        with Workers(self.scheduler) as workers:
             for call, result in workers.stream(worst_case, supply):
                 flying.discard(self._label(call))
                 if isinstance(result, BaseException):
@@ -345,7 +282,7 @@ class Search:
                 setting = self._setting(row)
                 for change, moved in self.rig.neighbours(setting):
                     point = {**moved, **self.fixed, "rpm": float(row["rpm"])}
-                    if (*(point[n] for n in self.names), point["rpm"]) in known or not _feasible(self.system, point):
+                    if (*(point[n] for n in self.names), point["rpm"]) in known or not feasible(self.system, point):
                         continue
                     known.add((*(point[n] for n in self.names), point["rpm"]))
                     points.append((change, point))
@@ -355,40 +292,3 @@ class Search:
                 self.judge(fresh)
 
 
-def _feasible(system, point):
-    try:
-        check_points(system, [point])
-    except ValueError:
-        return False
-    return True
-
-
-def _unique(points):
-    seen, kept = set(), []
-    for p in points:
-        token = json.dumps(p, sort_keys=True)
-        if token not in seen:
-            seen.add(token)
-            kept.append(p)
-    return kept
-
-
-
-def _with_parts(system, rig, table, names):
-    """``table`` with the parts each row's setting means on ``rig``: the ``disc`` (catalogue
-    part), ``rubber_damping`` b = 2 zeta sqrt(k m) [N s/m] of each of the ``rubbers`` in series
-    (eq. xii, with the stack's tangent stiffness at the static operating point and the top mass,
-    as the models take it), ``stack_height`` [mm], and ``fits`` where the tool's space is known."""
-    if table.empty:
-        return table
-    parts = {}
-    for _, row in table.drop_duplicates(names).iterrows():
-        setting = {n: plain(row[n]) for n in names}
-        model = make(system, {**setting, "amplitude": float(row["amplitude"])})
-        height = rig.stack_height(setting)
-        parts[json.dumps(setting, sort_keys=True)] = {
-            "disc": rig.disc(setting), "rubber_damping": model.b * rig.rubbers, "rubbers": rig.rubbers,
-            "stack_height": height * 1e3, **({"fits": height <= rig.stack_space} if math.isfinite(rig.stack_space) else {})}
-    keys = [json.dumps({n: plain(r[n]) for n in names}, sort_keys=True) for _, r in table.iterrows()]
-    added = pd.DataFrame([parts[k] for k in keys], index=table.index)
-    return pd.concat([table.drop(columns=[c for c in added if c in table]), added], axis=1)

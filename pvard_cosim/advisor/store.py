@@ -9,6 +9,7 @@ import os
 from pathlib import Path
 
 from ..master.algorithms import DEFAULT
+from ..support.files import write_text
 from ..sweep.store import made_by
 
 
@@ -27,9 +28,7 @@ class Judgements:
         lines = text.splitlines()
         if text and not text.endswith("\n"):  # torn by a kill: the next line must not join it
             lines = lines[:-1]
-            temporary = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
-            temporary.write_text("".join(line + "\n" for line in lines))
-            os.replace(temporary, self.path)
+            write_text(self.path, "".join(line + "\n" for line in lines))
         records = [_parsed(line) for line in lines]
         if not lines or records[0] is None or "made_by" not in records[0]:
             if any(r is not None and "key" in r for r in records):

@@ -25,6 +25,7 @@ CYCLES_SETTLED = 2  # ... for this many successive revolutions
 # in the study took 27 s of 40; a transient that jumps to another orbit first grows (one near a
 # fold peaked at 9 s and settled at 22 s): not judged before 15 s.
 STALL_FROM, STALL_BEYOND = 0.375, 1.5
+from ..physics import excitation
 from ..master.energy import ENERGY_TOLERANCE, share_of  # per steady revolution here
 from ..travel import outside
 from .duty import DUTY
@@ -125,7 +126,7 @@ def steady_state(frame, rpm, amplitude, flat_at, travel, persist=1.0):
     if rpm <= 0 or amplitude == 0:
         period, window, settled = None, [np.arange(len(frame))], 0.0
     else:
-        period = 60.0 / rpm
+        period = excitation.period(rpm)
         revolutions = cycles(frame, period)
         if len(revolutions) < CYCLES_SETTLED + 1:
             raise ValueError(f"the run covers {len(revolutions)} revolutions; at least {CYCLES_SETTLED + 1} are needed")
@@ -161,7 +162,7 @@ def _energies(frame, window, rpm, amplitude):
     if rpm <= 0 or amplitude == 0:
         return 0.0, math.nan
     time, force = frame["time"].to_numpy(), frame["F_bit"].to_numpy()
-    omega = 2 * math.pi * rpm / 60
+    omega = excitation.omega(rpm)
     work = float(np.mean([np.trapezoid(-force[r] * amplitude * omega * np.cos(omega * time[r]), time[r])
                           for r in window]))
     if "energy_residual" not in frame:

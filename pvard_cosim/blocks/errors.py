@@ -1,2 +1,5 @@
-class StructuralError(ValueError):
+from ..errors import PvardError
+
+
+class StructuralError(PvardError, ValueError):
     """The equations cannot be ordered into an ODE: singular, higher index, or malformed."""

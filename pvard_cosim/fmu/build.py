@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from ..archives import ZIP_DATE
+from ..support.archives import ZIP_DATE
 from ..blocks import causalize, flatten
 from .codegen import finish_config, generate
 from .description import model_description

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..physics import (SPRINGS, DrillString, SpringStack, formation_stiffness, friction_direction, lab_damping,
                        spring, weight_on_bit)
+from ..physics import excitation
 from ..physics.checks import check_count, check_range
 from ..physics.rig import (FORMATION_DAMPING_RATIO, LDS_RUBBERS, LDS_STACK_SPACE, LDS_STROKE_LIMIT, LDS_TOP_MASS,
                            LOWER_BODY_MASS, RAMP, SDS_RUBBERS, damping_coefficient)
@@ -149,7 +150,7 @@ class Contact:
 
 def rock_of(p):
     amplitude, lobes = check_range("amplitude", p["amplitude"], 0.0), check_count("lobes", p["lobes"])
-    omega = 2 * math.pi * check_range("rpm", p["rpm"], 0.0) / 60 * lobes
+    omega = excitation.omega(check_range("rpm", p["rpm"], 0.0), lobes)
     return Rock(amplitude, omega, check_range("ramp", p["ramp"], 0.0), lobes)
 
 

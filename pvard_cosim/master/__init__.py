@@ -7,18 +7,18 @@ import warnings
 
 import numpy as np
 
-from ..interrupted import Interrupted
+from ..errors import Interrupted
 from ..parameters import check, check_rows, check_run, check_time
 from ..travel import warn_outside
 from .algorithms import DEFAULT, MASTERS, Master, master_class
-from .coupled import Diverged
+from .loop import Diverged
 from .energy import ENERGY_TOLERANCE
-from .coupling import plan, system_defaults, system_plan
+from ..catalog import system_defaults
+from .plan import plan, system_plan
 from .excitation import period, step_for
 from .replace import replaced
-from .ssp import export_ssp
-from .ssp_reader import SSPError, is_ssp, plan_of
-from .ssp_reader import read as read_ssp
+from .ssp import SSPError, export_ssp, is_ssp, plan_of
+from .ssp import read as read_ssp
 
 
 def cosimulate(system, *, master=DEFAULT, step=None, stop_time=None, parameters=None, tolerance=None,

@@ -7,7 +7,7 @@ import time as clock
 
 import numpy as np
 
-from .coupled import Coupled, Diverged
+from .loop import Coupled, Diverged
 from .energy import Energies
 
 # Rows a run's buffers start with at most (they double when full).
@@ -29,7 +29,7 @@ class Master:
     retried smaller), ``passes`` (passes of the FMUs over a step), ``jacobians`` (interface
     Jacobians measured), ``do_steps`` (fmi2DoStep calls per FMU), ``wall_time`` [s]. A blow-up,
     a step that does not converge, or a stretch whose coupling made up more than half of the
-    energy it carried raises :class:`~pvard_cosim.master.coupled.Diverged`, naming the time, the
+    energy it carried raises :class:`~pvard_cosim.master.loop.Diverged`, naming the time, the
     interface and the residual.
     """
 

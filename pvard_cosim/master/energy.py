@@ -15,7 +15,7 @@ rows (``ENERGY_TOLERANCE``, :mod:`pvard_cosim.analysis.steady_state`)."""
 import numpy as np
 
 from . import stepper
-from .coupled import Diverged
+from .loop import Diverged
 
 REFUSED_SHARE = 1.0
 # What an accurate coupling keeps its residual within, as a share of the energy it carried.

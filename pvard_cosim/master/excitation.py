@@ -7,6 +7,8 @@ it is the sampled motion that is wrong."""
 import math
 import warnings
 
+from ..physics import excitation
+
 # Samples per period of the excitation, at least, where the master chooses the step: the peak
 # between two samples is missed by at most 1 - cos(pi / SAMPLES) of the amplitude (0.05 %).
 SAMPLES = 100
@@ -19,7 +21,7 @@ def period(values):
     """The period [s] of the rock's excitation (one lobe passing) at ``values`` (``rpm``,
     ``lobes``), or None where the string does not turn."""
     rpm, lobes = values.get("rpm", 0.0), values.get("lobes", 1)
-    return 60.0 / rpm / lobes if rpm > 0 else None
+    return excitation.period(rpm, lobes) if rpm > 0 else None
 
 
 def sampling_step(period, step):

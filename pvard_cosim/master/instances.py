@@ -13,8 +13,9 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions
 
-from ..archives import check_members
+from ..support.archives import check_members
 from . import stepper
+from ..errors import PvardError
 
 FMI2_WARNING = 1
 UNPACKED = []  # the folders this process extracted FMUs into
@@ -66,7 +67,7 @@ def _at_exit():
 atexit.register(_at_exit)
 
 
-class FMUError(RuntimeError):
+class FMUError(PvardError, RuntimeError):
     """An fmi2 call failed; the message carries the FMU's own log."""
 
 

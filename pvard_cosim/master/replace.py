@@ -7,7 +7,8 @@ causality, is refused before any FMU is instantiated, every one named at once.""
 from dataclasses import replace as copy
 from pathlib import Path
 
-from .coupling import Plan, model_description, model_variables
+from ..catalog import model_description, model_variables
+from .plan import Plan
 
 READABLE = ("output", "local", "parameter", "calculatedParameter", "input")
 

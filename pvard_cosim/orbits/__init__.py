@@ -2,7 +2,7 @@
 branches by pseudo-arclength continuation in the rotary speed (:mod:`.continuation`), and the
 frequency response with its folds and the jumps a rig sees (:mod:`.response`)."""
 
-from .maps import ENGINES, period_map
+from .period_map import ENGINES, period_map
 from .response import frequency_response
 from .shooting import NotConverged, Orbit, shoot
 

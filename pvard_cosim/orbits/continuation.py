@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .shooting import STEP, TOLERANCE, Orbit, multipliers_of, monodromy, shoot
+from .shooting import STEP, TOLERANCE, Orbit, multipliers_of, monodromy
 
 MAX_CORRECTIONS = 6
 # Successive tangents turning more than ~26 degrees: the step was too long to follow the branch,

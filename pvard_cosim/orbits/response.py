@@ -22,7 +22,7 @@ from ..lumped import DEFAULTS
 from ..analysis.duty import disc_duty
 from ..analysis.steady_state import window_metrics
 from .continuation import Continuation
-from .maps import ENGINES, period_map
+from .period_map import ENGINES, period_map
 from .shooting import NotConverged, linear_monodromy, linear_start, shoot
 
 SETTLE = 1e-3       # a landing has settled when a revolution moves the state by less than this of its scale

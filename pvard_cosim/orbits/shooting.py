@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from ..errors import PvardError
 
 # accepted: max |P(x) - x| / scale. Ten times the FMU map's integrator tolerance: asked for its
 # own rtol (1e-8), Newton chased the integrator's noise where an orbit crosses a kink (44 of 152
@@ -31,7 +32,7 @@ MAX_DAMPING = 6    # halvings of a Newton step whose residual grows
 UNIT = 1.0 + 1e-3  # a multiplier within 1e-3 of the unit circle is marginal: the differences' accuracy
 
 
-class NotConverged(ArithmeticError):
+class NotConverged(PvardError, ArithmeticError):
     """Shooting did not reach a periodic orbit."""
 
 

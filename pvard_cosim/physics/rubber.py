@@ -1,4 +1,7 @@
-"""Rubber dampers of the p-VARD tool (chapter 4.2.3 ii)."""
+"""Rubber dampers of the p-VARD tool (chapter 4.2.3 ii): the lab rings of eq. xii, which every
+system uses, and the field-scale law of eq. x-xi (Zhong 2015), kept as a law for a user's own
+model. The field law had an equation block too, in no system and no FMU; it went with the
+redesign: the study's systems are the lab's, and a block nothing builds is untested code."""
 
 from .backend import NUMPY
 from .checks import check_count, check_positive, check_range

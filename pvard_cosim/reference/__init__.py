@@ -5,7 +5,7 @@ import numbers
 
 import numpy as np
 
-from ..interrupted import Interrupted
+from ..errors import Interrupted
 from ..parameters import check_run, check_time, check_values
 from ..travel import warn_outside
 from ..lumped import DEFAULTS, make
@@ -70,6 +70,28 @@ def _integrate(system, model, stop_time, check, every, until, options, sample, r
                 break
             check = min(check + every, stop_time)
     return events
+
+
+def revolution(system, model, period, x, rtol, samples):
+    """The state one ``period`` after ``x`` (from t = 0) of ``model``, by Radau at ``rtol`` across
+    every kink, and the revolution at ``samples`` + 1 evenly spaced times (None for 0): the
+    reference's one-revolution map (:class:`pvard_cosim.orbits.period_map.ReferenceMap`)."""
+    import pandas as pd
+
+    options = dict(method="Radau", jac=model.jacobian, rtol=rtol, atol=rtol * model.nominal, dense_output=bool(samples))
+    grid = np.linspace(0.0, period, samples + 1) if samples else None
+    rows = []
+
+    def sample(start, end, sol):
+        for t in grid[(grid >= start) & (grid <= end)]:
+            if not rows or t > rows[-1]["time"]:
+                rows.append({"time": t, **model.outputs(t, sol(t))})
+
+    _, end, _, _ = segment(system, model, 0.0, period, x.copy(), model.sides_at(0.0, x), options,
+                           sample if samples else None)
+    if samples and len(rows) < len(grid):  # the last sample: at the end itself
+        rows.append({"time": period, **model.outputs(period, end)})
+    return end, (pd.DataFrame(rows) if samples else None)
 
 
 def segment(system, model, t, end, y, sides, options, sample=None):

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..report import Report
+from ..support.files import write_text
 from .context import Context
 
 
@@ -43,9 +44,9 @@ STAGES = (
     Stage("responses", "Where a curve folds: every stable orbit", "figures", "responses",
           ("figure33", "figure34", "figure35", "figure36")),
     Stage("validation", "Validation against the reference ODE", "figures", "validation"),
-    Stage("readings", "The study's open choices: eq. xii x plates", "choices", "readings"),
-    Stage("maps", "Operating maps: SDS and LDS", "tools", "maps"),
-    Stage("advice", "Advice: the tool settings to use", "tools", "advice"),
+    Stage("readings", "The study's open choices: eq. xii x plates", "readings", "readings"),
+    Stage("maps", "Operating maps: SDS and LDS", "maps", "maps"),
+    Stage("advice", "Advice: the tool settings to use", "advice", "advice"),
 )
 NAMES = [stage.name for stage in STAGES]
 RPM_STEP, QUICK_RPM_STEP = 10, 300
@@ -94,10 +95,10 @@ def run(out, rpm_step=RPM_STEP, scheduler=None, only=None, quick=False, command=
             report.text(f"Not run in this folder: `pvard-cosim study --out {out} {again} --only {stage.name}` runs it.")
         else:
             report.blocks += [tuple(block) for block in done[stage.name]["blocks"]]
-    from . import choices
+    from .claims import claims
 
     report.heading("Against the study")
-    choices.claims(Context(out, scheduler, rpm_step, quick, False), report, {n for n, part in done.items() if part})
+    claims(Context(out, scheduler, rpm_step, quick, False), report, {n for n, part in done.items() if part})
     report.heading("Data")
     report.files(sorted(p.relative_to(out) for p in out.rglob("*.csv")))
     return report.write(out)
@@ -115,7 +116,7 @@ def _what_was_run(report, out, rpm_step, scheduler, quick, command, done):
         ["grids", "quick: a few points per stage, to try the machinery; its numbers are not the study's" if quick
          else f"Figure 33 every {rpm_step} rpm, Figures 34-36 every {2 * rpm_step} rpm, plus the resonances"],
     ])
-    from .choices import INFERRED
+    from .operating_point import INFERRED
 
     report.text(f"Operating point: {INFERRED}")
     report.table(["stage", "what", "time [s]", "computed"], [
@@ -141,6 +142,4 @@ def _load(out, stage, settings):
 def _save(out, stage, saved):
     path = _path(out, stage)
     path.parent.mkdir(exist_ok=True)
-    temporary = path.with_name(path.name + ".tmp")  # a kill leaves the old part or the new
-    temporary.write_text(json.dumps({k: v for k, v in saved.items() if k != "when"}))
-    temporary.replace(path)
+    write_text(path, json.dumps({k: v for k, v in saved.items() if k != "when"}))  # the old part or the new

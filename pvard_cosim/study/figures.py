@@ -4,30 +4,40 @@ responses, and a sample validated against the reference ODE."""
 
 import json
 import math
+from functools import lru_cache
+from pathlib import Path
 
 from .. import spring_curves
-from ..sweep.bistable import Curves
-from .choices import BASE, PLATES
+from ..sweep.bistable import FollowedCurves
+from .operating_point import BASE, PLATES
 
-ZETAS = (0.05, 0.1, 0.15, 0.3, 0.5, 1.0)
-# Each figure: its grid over the curves (and panels), the fixed values, and in a quick study the
-# curves kept. Figures 33-35 at the inferred operating point; Figure 36 sweeps the plates itself.
+GRIDS = Path(__file__).parent / "grids"  # figure<N>.toml: the sweep configurations examples/ links to
+# Each figure's caption and, in a quick study, the curves kept (None: all); its grid, fixed values, curves and
+# panels are those of its configuration (Figures 33-35 at the inferred operating point; Figure 36
+# sweeps the plates itself), the speeds those of the study's --rpm-step.
 FIGURES = {
-    33: {"grid": {"zeta": list(ZETAS)}, "base": BASE, "curves": "zeta", "panels": None,
-         "caption": "top-mass amplitude against rotary speed for six damping ratios (I = 20, J = 1, a = 0.5 mm)",
-         "quick": {"zeta": list(ZETAS)}},
-    34: {"grid": {"amplitude": [0.1e-3, 0.5e-3, 1.0e-3, 1.4e-3, 1.8e-3]},
-         "base": {"I": 20, "J": 1, "plates": PLATES, "zeta": 0.15}, "curves": "amplitude", "panels": None,
-         "caption": "the rock's amplitude from 0.1 to 1.8 mm (I = 20, J = 1, zeta = 0.15)",
+    33: {"caption": "top-mass amplitude against rotary speed for six damping ratios (I = 20, J = 1, a = 0.5 mm)",
+         "quick": None},  # every curve
+    34: {"caption": "the rock's amplitude from 0.1 to 1.8 mm (I = 20, J = 1, zeta = 0.15)",
          "quick": {"amplitude": [0.1e-3, 0.5e-3]}},
-    35: {"grid": {"I": [15, 20, 25], "J": [1, 2]}, "base": {"plates": PLATES, "zeta": 0.15, "amplitude": 0.5e-3},
-         "curves": "I", "panels": "J", "caption": "discs in series (I) and in parallel (J) (zeta = 0.15, a = 0.5 mm)",
-         "quick": {"I": [15, 25], "J": [1]}},
-    36: {"grid": {"plates": [0, 2, 4, 6]}, "base": {"I": 25, "J": 2, "zeta": 0.15, "amplitude": 0.5e-3},
-         "curves": "plates", "panels": None,
-         "caption": "the weight on bit, by suspended plates (I = 25, J = 2, zeta = 0.15, a = 0.5 mm)",
+    35: {"caption": "discs in series (I) and in parallel (J) (zeta = 0.15, a = 0.5 mm)", "quick": {"I": [15, 25], "J": [1]}},
+    36: {"caption": "the weight on bit, by suspended plates (I = 25, J = 2, zeta = 0.15, a = 0.5 mm)",
          "quick": {"plates": [0, 6]}},
 }
+
+
+@lru_cache(maxsize=None)
+def configuration(number):
+    """Figure ``number``'s sweep configuration (checked as ``pvard-cosim sweep`` checks it), its
+    grid without the speeds."""
+    from ..sweep.config import load
+
+    config = load(GRIDS / f"figure{number}.toml")
+    if config["system"] != SYSTEM:
+        raise ValueError(f"{GRIDS / f'figure{number}.toml'}: system = {config['system']!r}; the study's figures are {SYSTEM}'s")
+    return {**config, "grid": {n: v for n, v in config["grid"].items() if n != "rpm"}}
+
+
 RIGID_SPEEDS = [100, 150, 200, 215, 230, 250, 300, 400, 600, 1000, 2000, 3000, 4000, 5000, 6000, 7000, 8000, 8500,
                 9000, 9250, 9500, 9750, 10000, 10250, 10500, 10750, 11000, 11500, 12000]
 RIGID_QUICK = [200, 1000, 10000]
@@ -47,10 +57,10 @@ def figure_table(context, number):
     """Figure ``number``'s sweep (resumed from its store, every orbit judged where it folds)."""
     from .. import sweep
 
-    spec = FIGURES[number]
+    config = configuration(number)
     step = context.rpm_step if number == 33 else 2 * context.rpm_step
-    grid = {**(spec["quick"] if context.quick else spec["grid"]), "rpm": list(range(0, 601, step))}
-    points = sweep.with_resonances(SYSTEM, sweep.points_of(SYSTEM, grid, spec["base"]))
+    grid = {**((context.quick and FIGURES[number]["quick"]) or config["grid"]), "rpm": list(range(0, 601, step))}
+    points = sweep.with_resonances(SYSTEM, sweep.points_of(SYSTEM, grid, config["base"]))
     return sweep.run_points(SYSTEM, points, store=context.out / f"figure{number}.csv", scheduler=context.scheduler,
                             progress=context.progress)
 
@@ -59,22 +69,22 @@ def figure(number):
     """The stage that draws Figure ``number`` and tabulates each curve's resonance."""
     def stage(context, report):
         from .. import plots
-        from ..master.algorithms import master_class
-        from .. import sweep
+        from ..master.algorithms import DEFAULT as MASTER, master_class
+        from ..master.excitation import SAMPLES
 
-        spec = FIGURES[number]
+        spec, config = FIGURES[number], configuration(number)
         table = figure_table(context, number)
         png = plots.sweep_figure(table, context.out / f"figure{number}.png", f"Figure {number}: {spec['caption']}",
-                                 spec["curves"], spec["panels"], system=SYSTEM)
+                                 config["curves"], config["panels"], system=SYSTEM)
         report.figure(context.relative(png), f"Figure {number}: {spec['caption']}; x a flat stack, o a lift-off, "
                       "D the other stable orbit where the curve folds, dotted the natural frequency",
                       f"figure{number}.csv")
-        report.text(f"{len(table)} points co-simulated from the four component FMUs ({sweep.MASTER} master, at most "
-                    f"{master_class(sweep.MASTER).default_step * 1e3:g} ms, {sweep.SAMPLES} samples per revolution or "
+        report.text(f"{len(table)} points co-simulated from the four component FMUs ({MASTER} master, at most "
+                    f"{master_class(MASTER).default_step * 1e3:g} ms, {SAMPLES} samples per revolution or "
                     "more; around each natural frequency a quarter of its half-power bandwidth apart), each to its "
                     "periodic steady state from the linearised start; where a curve can fold, followed in speed by "
                     "continuation for every stable orbit.")
-        names = [n for n in (spec["panels"], spec["curves"]) if n]
+        names = [n for n in (config["panels"], config["curves"]) if n]
         report.table([*names, "natural frequency [rpm]", "resonance [rpm]", "peak amplitude [mm]",
                       "stack flat at [rpm]", "lifts off at [rpm]", "two stable orbits between [rpm]", "periodic",
                       "failed"], [cells for _, cells in curve_rows(table, names)])
@@ -159,7 +169,7 @@ def responses(context, report):
     (context.out / "responses").mkdir(exist_ok=True)
     for number in FIGURES:
         store = context.out / f"figure{number}.csv"
-        curves = Curves(store).results if store.exists() else {}
+        curves = FollowedCurves(store).results if store.exists() else {}
         for token, found in sorted(curves.items()):
             folds = sorted(f["rpm"] for f in found.get("folds", []) if f["kind"] == "fold")
             if not folds:

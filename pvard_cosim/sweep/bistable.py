@@ -24,9 +24,10 @@ import pandas as pd
 from ..orbits.response import stable_amplitudes
 
 from ..modes import linear_response, modes
-from ..progress import bar, say
+from ..support.progress import bar, say
 from ..lumped import DEFAULTS, make
 from ..parameters import plain
+from ..support.files import write_text
 from .store import key
 
 WINDOW = (0.6, 1.6)  # of the natural frequency: the continuation's speeds
@@ -99,7 +100,7 @@ def analyse(system, setting, window):
 
 
 def covers(known, window):
-    """Whether an analysis (a :class:`Curves` result) followed the setting over ``window``."""
+    """Whether an analysis (a :class:`FollowedCurves` result) followed the setting over ``window``."""
     return bool(known and "covered" in known and not known.get("error")
                 and known["window"][0] <= window[0] and window[1] <= known["window"][1])
 
@@ -155,7 +156,7 @@ def alongside(workers, system, calls, names, stored, curves):
 
 def task(kind, call):
     """A sweep worker's call: a point (:func:`~pvard_cosim.sweep.simulate_point`) or a setting to follow (:func:`analyse`)."""
-    from . import simulate_point
+    from .point import simulate_point
 
     return simulate_point(*call) if kind == "point" else analyse(*call)
 
@@ -166,14 +167,14 @@ def judge(system, table, names=None, scheduler=None, store=None, progress=False,
     ``names``: the sweep's parameters (default: the table's columns that are the system's).
     ``follow=False``: a setting that may fold is not followed, its rows' ``bistable`` is NA.
     ``curves``: the analyses so far (default: those kept beside ``store``)."""
-    from . import Workers
+    from ..execution.workers import Workers
 
     if names is None:
         names = [c for c in table.columns if c in DEFAULTS[system]]
     if "rpm" not in table:  # a grid that does not sweep the speed runs at the default one
         table = table.assign(rpm=float(DEFAULTS[system]["rpm"]))
     settings = settings_of(table, names)
-    curves = Curves(store) if curves is None else curves
+    curves = FollowedCurves(store) if curves is None else curves
     calls, single = [], {}
     for token, (setting, indices) in settings.items():
         rows = table.loc[indices]
@@ -236,9 +237,9 @@ def mark(table, results, settings):
     return table
 
 
-class Curves:
-    """The analyses of a sweep's settings, kept beside its store (``<store>.orbits.json``) so that
-    a resumed sweep does not follow a setting again."""
+class FollowedCurves:
+    """The continuations of a sweep's settings (their branches and folds): an on-disk cache beside
+    its store (``<store>.orbits.json``), so that a resumed sweep does not follow a setting again."""
 
     def __init__(self, store_path):
         self.path = None if store_path is None else store_path.with_name(store_path.name + ".orbits.json")
@@ -252,7 +253,5 @@ class Curves:
     def add(self, token, result):
         self.results[token] = result
         if self.path is not None:  # replaced whole, so that a kill leaves the old file or the new
-            temporary = self.path.with_name(self.path.name + ".tmp")
-            temporary.write_text(json.dumps(self.results, default=float))
-            temporary.replace(self.path)
+            write_text(self.path, json.dumps(self.results, default=float))
 

@@ -13,7 +13,8 @@ import tomllib
 
 import numpy as np
 
-from . import MASTER, STARTS
+from ..master.algorithms import DEFAULT as MASTER
+from .runner import STARTS
 
 KEYS = ("system", "master", "step", "start", "curves", "panels", "resonances", "base", "grid")
 
@@ -22,7 +23,7 @@ def load(path):
     """The configuration at ``path``, checked, with each system's points: ValueError naming the
     file and the key for anything wrong."""
     from ..master.algorithms import master_class
-    from . import points_of
+    from .grid import points_of
 
     config = _read(path)
     unknown = sorted(set(config) - set(KEYS))

@@ -21,6 +21,7 @@ import pandas as pd
 
 from ..analysis.duty import DUTY_FLAGS
 from ..analysis.steady_state import METRICS
+from ..support.files import write_text, write_whole
 
 NUMBERS = METRICS + ("simulated_time", "macro_steps", "fmu_steps")  # read back as floats (NaN allowed)
 FLAGS = ("converged", "flat", "lift_off") + DUTY_FLAGS
@@ -98,9 +99,7 @@ class Store:
         frame = pd.DataFrame([row])
         if self.parquet:
             name = hashlib.sha1(row["point_key"].encode()).hexdigest()[:16]
-            temporary = self.path / f".{name}.tmp"
-            frame.to_parquet(temporary, index=False)
-            os.replace(temporary, self.path / f"{name}.parquet")
+            write_whole(self.path / f"{name}.parquet", lambda temporary: frame.to_parquet(temporary, index=False))
             return
         new = not self.path.exists() or self.path.stat().st_size == 0
         if not new:  # append in the file's column order
@@ -135,14 +134,11 @@ class Store:
         if self.parquet:  # only the parts whose judgement changed: the others stay as they were
             for _, row in stored[changed].iterrows():
                 name = hashlib.sha1(row["point_key"].encode()).hexdigest()[:16]
-                temporary = self.path / f".{name}.tmp"
-                pd.DataFrame([row[columns]]).to_parquet(temporary, index=False)
-                os.replace(temporary, self.path / f"{name}.parquet")
+                write_whole(self.path / f"{name}.parquet",
+                            lambda temporary: pd.DataFrame([row[columns]]).to_parquet(temporary, index=False))
             return
         if changed.any() or list(stored.columns) != columns:
-            temporary = self.path.with_suffix(".csv.tmp")
-            stored[columns].to_csv(temporary, index=False)
-            os.replace(temporary, self.path)
+            write_whole(self.path, lambda temporary: stored[columns].to_csv(temporary, index=False))
 
     def _load_csv(self):
         if not self.path.exists() or self.path.stat().st_size == 0:
@@ -166,9 +162,7 @@ class Store:
         if dropped or torn:
             buffer = io.StringIO()
             csv.writer(buffer, lineterminator="\n").writerows([header] + kept)
-            temporary = self.path.with_suffix(".csv.tmp")
-            temporary.write_text(buffer.getvalue())
-            os.replace(temporary, self.path)
+            write_text(self.path, buffer.getvalue())
         if dropped:
             warnings.warn(f"store {self.path}: {len(dropped)} row(s) dropped and recomputed ({'; '.join(dropped)})",
                           stacklevel=3)
@@ -281,7 +275,7 @@ def made_by(system, engine, master, step, start, replace=None):
     versions of this package and of the FMUs that run (their GUIDs: a rebuilt model has a new one)."""
     from .. import __version__
     from ..master.algorithms import master_class
-    from ..master.coupling import FMUS, description, model_description
+    from ..catalog import FMUS, description, model_description
 
     step = float(step or master_class(master).default_step)  # as simulate_point takes it
 

@@ -27,7 +27,7 @@ OUTCOMES = [name for name, _ in CLASSES]
 
 def outcomes(table):
     """The first of ``CLASSES`` each row of a sweep table falls in (an array of their names)."""
-    from . import failed
+    from .point import failed
 
     table = table.assign(failed=failed(table))
     return np.array([next(name for name, test in CLASSES if test(row)) for _, row in table.iterrows()], dtype=object)
@@ -42,7 +42,8 @@ def operating_map(system, x="rpm", y="amplitude", x_range=(50.0, 600.0), y_range
                   base=None, master=MASTER, step=None, scheduler=None, store=None, progress=True, bistable=True):
     """The sweep table of the map (:func:`pvard_cosim.sweep.run_points`); ``attrs["ridge"]``:
     (natural frequency, y) per row against rpm, for the figure."""
-    from . import points_of, run_points
+    from .grid import points_of
+    from .runner import run_points
 
     if x == y:
         raise ValueError(f"x and y are both {x}: a map needs two parameters")

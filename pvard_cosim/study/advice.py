@@ -1,51 +1,10 @@
-"""The stages a driller acts on: operating maps of the SDS and the LDS tool, and the advice on
-the tool's settings, judged at the rig's tolerances."""
+"""The advice stage: each rig's tool settings at its own speeds over its own parts, judged at the
+rig's tolerances (:func:`pvard_cosim.advisor.advise`)."""
 
-from ..physics import spring
-from ..physics.stack import SpringStack
-from .choices import PLATES
-
-# The LDS maps: each Table 6 spring at the longest stack the 5 in space holds of I = 20 (spring
-# #4: 15), J = 2 (the LDS default); WOB from 1 kN to 90 % of what the stack carries before flat.
-LDS_MAPS = ((1, 20), (2, 20), (3, 20), (4, 15))
-LDS_J = 2
-MAP_POINTS, QUICK_POINTS = 8, 2
 # --quick: one setting pair per rig, to try the machinery
 QUICK_SEARCH = {"CompliantSDS": {"I": [20], "J": [1, 2], "plates": [0], "zeta": [0.15]},
                 "CompliantLDS": {"spring": [2], "I": [20], "J": [1], "wob": [5e3], "zeta": [0.15]}}
 TOP = 5
-
-
-def maps(context, report):
-    from .. import plots
-    from ..sweep.maps import OUTCOMES, operating_map, outcomes
-
-    points = QUICK_POINTS if context.quick else MAP_POINTS
-    cases = [("CompliantSDS", "amplitude", (0.2e-3, 2e-3), {"plates": PLATES}, f"SDS, I = 20, J = 1, {PLATES} plates")]
-    for number, series in LDS_MAPS:
-        capacity = SpringStack(spring(f"LDS-{number}"), series, LDS_J).capacity
-        cases.append(("CompliantLDS", "wob", (1e3, 0.9 * capacity), {"spring": number, "I": series, "J": LDS_J},
-                      f"LDS spring #{number}, I = {series}, J = {LDS_J}"))
-    rows = []
-    for system, y, y_range, base, label in cases:
-        x_range = (50.0, 600.0 if system == "CompliantSDS" else 1000.0)
-        name = "_".join(["map", system, "rpm", y] + [f"{n}={v:g}" for n, v in base.items()])
-        table = operating_map(system, "rpm", y, x_range, y_range, points, base, scheduler=context.scheduler,
-                              store=context.out / "maps" / f"{name}.csv", progress=context.progress,
-                              bistable=False if context.quick else "screen")
-        png = plots.operating_map(table, context.out / "maps" / f"{name}.png", system, "rpm", y, table.attrs["ridge"])
-        report.figure(context.relative(png), f"Operating map, {label}: rpm x {y}", f"maps/{name}.csv")
-        found = outcomes(table)
-        ridge = [rpm for rpm, _ in table.attrs["ridge"]]
-        rows.append([label, f"{min(ridge):.0f}-{max(ridge):.0f}",
-                     ", ".join(f"{name} {int((found == name).sum())}" for name in OUTCOMES if (found == name).any())])
-    report.text("Each point coloured by the worst that happens there; against rpm every row of the other parameter "
-                "also gets a point at its natural frequency (at zeta / 3 the resonance is a few rpm wide). Each row is "
-                "screened for coexisting orbits (its linearised response reaches a kink, or one of its points does): "
-                "where two orbits are not ruled out, the point says so rather than showing one; `pvard-cosim map` "
-                "follows such rows in speed by continuation and tells (the figures above do for their curves)."
-                + (" Quick: two points per axis, not screened." if context.quick else ""))
-    report.table(["map", "natural frequency over the map [rpm]", "points by outcome"], rows)
 
 
 def advice(context, report):

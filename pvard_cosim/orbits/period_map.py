@@ -13,8 +13,10 @@ import math
 import numpy as np
 import pandas as pd
 
+from .. import engines
 from ..engines import ORBITS
 from ..parameters import check, check_system
+from ..physics import excitation
 from ..lumped import DEFAULTS, start_names
 
 ENGINES = ORBITS
@@ -42,7 +44,7 @@ class PeriodMap:
         self.evaluations, self.simulated = 0, 0.0
 
     def period(self, rpm):
-        return 60.0 / rpm / self.lobes
+        return excitation.period(rpm, self.lobes)
 
     def omega(self, rpm):
         return 2 * math.pi / self.period(rpm)
@@ -70,7 +72,7 @@ class FmuMap(PeriodMap):
 
     def __init__(self, system, parameters=None, rtol=RTOL["fmu"]):
         super().__init__(system, parameters)
-        from ..master.coupling import FMUS
+        from ..catalog import FMUS
         from ..master.instances import slave
 
         self.slave = slave(str(FMUS / f"{system}.fmu"), "orbits")  # not the masters' instance
@@ -114,25 +116,7 @@ class ReferenceMap(PeriodMap):
         return self.models[rpm]
 
     def _run(self, rpm, x, samples):
-        from ..reference import segment
-
-        model = self._model(rpm)
-        options = dict(method="Radau", jac=model.jacobian, rtol=self.rtol, atol=self.rtol * model.nominal,
-                       dense_output=bool(samples))
-        period = self.period(rpm)
-        grid = np.linspace(0.0, period, samples + 1) if samples else None
-        rows = []
-
-        def sample(start, end, sol):
-            for t in grid[(grid >= start) & (grid <= end)]:
-                if not rows or t > rows[-1]["time"]:
-                    rows.append({"time": t, **model.outputs(t, sol(t))})
-
-        _, end, _, _ = segment(self.system, model, 0.0, period, x.copy(), model.sides_at(0.0, x), options,
-                               sample if samples else None)
-        if samples and len(rows) < len(grid):  # the last sample: at the end itself
-            rows.append({"time": period, **model.outputs(period, end)})
-        return end, (pd.DataFrame(rows) if samples else None)
+        return engines.reference_revolution(self.system, self._model(rpm), self.period(rpm), x, self.rtol, samples)
 
 
 def period_map(system, parameters=None, engine="fmu", rtol=None):

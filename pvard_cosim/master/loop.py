@@ -7,9 +7,10 @@ import ctypes
 
 from . import stepper
 from .instances import FMUError, slave
+from ..errors import PvardError
 
 
-class Diverged(RuntimeError):
+class Diverged(PvardError, RuntimeError):
     """The co-simulation blew up, or did not converge: no result is returned."""
 
 

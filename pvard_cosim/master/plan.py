@@ -1,5 +1,5 @@
 """The coupled system a master runs, read from what the build wrote beside the FMUs (the
-system's coupling description, ``fmus/<system>.json``: see :mod:`pvard_cosim.fmu.coupling`)
+system's coupling description, ``fmus/<system>.json``: see :mod:`pvard_cosim.fmu.coupling_description`)
 and the FMUs' own modelDescription.xml: which FMU each child is, the links between them, each
 child's parameter values from the system's, and where the system's outputs come from. No
 model is built and no sympy imported to run."""
@@ -7,10 +7,8 @@ model is built and no sympy imported to run."""
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..catalog import FMUS, description, model_description, model_variables, system_defaults, systems
+from ..catalog import FMUS, description, model_variables, system_defaults
 
-__all__ = ["FMUS", "Link", "Plan", "description", "model_description", "model_variables", "plan", "system_defaults",
-           "system_plan", "systems"]
 
 
 @dataclass

@@ -1,9 +1,7 @@
-"""What the study leaves open, tried side by side, and its claims checked against our numbers.
-
-The study names no plates for Figures 33-35 and reads eq. xii's "equivalent stiffness and mass"
-one of two ways (:mod:`pvard_cosim.readings`). The ``readings`` stage runs each reading x plates
-0-4 against the study's claims that depend on them; the operating point is the one that
-reproduces the most (inferred, and said so in the report)."""
+"""What the study leaves open, tried side by side: each reading of eq. xii's "equivalent stiffness
+and mass" (:mod:`pvard_cosim.readings`) x plates 0-4, against the study's claims that depend on
+them (:mod:`.claims`); the operating point (:mod:`.operating_point`) is the one that reproduces
+the most."""
 
 import math
 
@@ -11,26 +9,13 @@ import numpy as np
 import pandas as pd
 
 from ..readings import READINGS, equivalent_zeta
+from .claims import (AMPLITUDES, CLOSE, FIGURE_36, NEAR, RIGID_STUDY, STUDY_FLAT, STUDY_RPM, flat_above, flat_text,
+                     near)
+from .operating_point import PLATES, READING, SYSTEM, natural
 
-PLATES = 0  # inferred: the readings stage shows it reproduces the most of the study's claims
-READING = "stack"
-BASE = {"I": 20, "J": 1, "plates": PLATES, "amplitude": 0.5e-3}
-INFERRED = (f"I = 20, J = 1, {PLATES} plates, eq. xii read with the stack's tangent stiffness and the top mass, rock "
-            "amplitude 0.5 mm: inferred. The study does not say how many plates load the stack of Figures 33-35 nor "
-            "which stiffness and mass its eq. xii means; the readings stage below ranks each reading x plates 0-4 by the "
-            "study's claims it reproduces, and says whether this one comes first (on 2 cores it did: docs/study.md). "
-            "The rigid string is compared at the same plates.")
-SYSTEM = "CompliantSDS"
-STUDY_RPM = 300.0  # "can resonate successfully at 300 rpm" (Figures 35 and 36)
-NEAR = 0.05        # a resonance within 5 % of the study's speed reproduces it
-STUDY_FLAT = 1.4e-3  # m: "at amplitudes greater than 1.4 mm, the Belleville springs become flat"
-RIGID_STUDY = 900.0  # rad/s: the rigid string resonates "at the range of 900 rad/sec or 9000 rpm"
-CLOSE = 0.10       # a flat amplitude or a rigid resonance within 10 % of the study's reproduces it
 PLATES_TRIED = (0, 1, 2, 3, 4)
 FIGURE_35 = [(i, j) for i in (15, 20, 25) for j in (1, 2)]
-FIGURE_36 = (0, 2, 4, 6)
 AMPLITUDE_STEP = 0.05e-3  # the flat amplitude's resolution (the study quotes 1.4 mm)
-AMPLITUDES = (0.5e-3, 2.5e-3)  # searched between
 # of the natural frequency: the speeds where the stack goes flat first. Near the threshold it lifts
 # off too, which leans the peak down, and goes flat, which leans it up: at 0-4 plates the first flat
 # speed lay between 0.977 and 1.019 of it (measured over 0.90-1.02, which cut the 1.019 off)
@@ -40,16 +25,6 @@ SPEED_STEP = 2.0       # rpm
 # and those (impacting orbits that never settle) are the slowest of all; above the threshold the
 # nearest speed is flat (Figure 34's grid, measured)
 QUICK_SPEED_STEP, QUICK_AMPLITUDE_STEP = 30.0, 0.5e-3
-
-
-def natural(system, values):
-    from ..modes import modes
-
-    return modes(system, values).iloc[0]
-
-
-def _near(value, target, tolerance):
-    return abs(value / target - 1) <= tolerance
 
 
 def readings(context, report):
@@ -69,9 +44,9 @@ def readings(context, report):
             trends = by_i[0] > by_i[1] > by_i[2] and figure35[(20, 2)] > figure35[(20, 1)]
             found = flat[(reading, plates)]
             flat_from = math.nan if found["high"] is None else found["high"]
-            checks = {"figure35": _near(figure35[best35], STUDY_RPM, NEAR),
-                      "figure36": _near(figure36[best36], STUDY_RPM, NEAR), "flat": flat_above(found),
-                      "rigid": _near(rigid, RIGID_STUDY, CLOSE), "trends": trends}
+            checks = {"figure35": near(figure35[best35], STUDY_RPM, NEAR),
+                      "figure36": near(figure36[best36], STUDY_RPM, NEAR), "flat": flat_above(found),
+                      "rigid": near(rigid, RIGID_STUDY, CLOSE), "trends": trends}
             # how far the numbers lie from the study's, for a tie: the mean relative miss
             misses = [figure35[best35] / STUDY_RPM, figure36[best36] / STUDY_RPM, flat_from / STUDY_FLAT,
                       rigid / RIGID_STUDY]
@@ -84,7 +59,7 @@ def readings(context, report):
             rows.append([reading, str(plates), f"{found['zeta']:.4f}",
                          f"{mark[checks['figure35']]}: I = {best35[0]}, J = {best35[1]} at {figure35[best35]:.0f} rpm",
                          f"{mark[checks['figure36']]}: {best36} plates at {figure36[best36]:.0f} rpm",
-                         f"{mark[checks['flat']]}: {_flat_text(found)}", f"{mark[checks['rigid']]}: {rigid:.0f} rad/s",
+                         f"{mark[checks['flat']]}: {flat_text(found)}", f"{mark[checks['rigid']]}: {rigid:.0f} rad/s",
                          mark[trends], f"{sum(checks.values())} of {len(checks)}", f"{table[-1]['miss']:.1%}"])
     frame = pd.DataFrame(table).sort_values(["reproduced", "miss"], ascending=[False, True], kind="stable")
     frame.to_csv(context.out / "readings.csv", index=False)
@@ -115,24 +90,6 @@ def readings(context, report):
                 + " The two readings differ by 3-6 % in the rubbers' coefficient on the SDS (its stack is ~1800 "
                 "times softer than its string, its top mass ~90 % of what moves), so the plates decide more than the "
                 "reading does.")
-
-
-def flat_above(found):
-    """The study's "at amplitudes greater than 1.4 mm, the Belleville springs become flat" (and
-    Figure 34 drawn to 1.4 mm): not flat at 1.4 mm, and flat from within 10 % above it."""
-    return found["low"] is not None and found["high"] is not None and found["low"] >= STUDY_FLAT - 1e-9 \
-        and found["high"] <= STUDY_FLAT * (1 + CLOSE)
-
-
-def _flat_text(found):
-    if found["low"] is None:
-        text = f"flat already at {AMPLITUDES[0] * 1e3:g} mm"
-    elif found["high"] is None:
-        text = f"not flat up to {AMPLITUDES[1] * 1e3:g} mm"
-    else:
-        text = f"flat from {found['high'] * 1e3:.2f} mm (not at {found['low'] * 1e3:.2f})"
-    failed = found.get("failed")
-    return text + (f"; runs failed at {', '.join(f'{a * 1e3:.2f}' for a in failed)} mm, counted not flat" if failed else "")
 
 
 def flat_amplitudes(context, plates_tried):
@@ -214,65 +171,3 @@ def flat_amplitudes(context, plates_tried):
 def _pair(point):
     """The flat search's (setting, amplitude) a point belongs to."""
     return point["plates"], point["zeta"], point["amplitude"]
-
-
-def claims(context, report, done):
-    """The study's claims this folder's results can check, each with our number and a verdict by
-    a stated rule; a claim whose stage is not done (``done``: the names of those that are) says so."""
-    tool = natural(SYSTEM, BASE)["rpm"]
-    rigid = natural("RigidSDS", {"plates": PLATES})["omega"]
-    by_i = [natural(SYSTEM, {**BASE, "I": i})["rpm"] for i in (15, 20, 25)]
-    by_j = [natural(SYSTEM, {**BASE, "J": j})["rpm"] for j in (1, 2)]
-    by_wob = [natural(SYSTEM, {**BASE, "I": 25, "J": 2, "plates": p})["rpm"] for p in FIGURE_36]
-
-    def verdict(holds, rule):
-        return f"{'reproduced' if holds else 'disputed'}: {rule}"
-
-    def falling(values):
-        return all(b < a for a, b in zip(values, values[1:]))
-
-    rows = [
-        ["the tool \"can resonate successfully at 300 rpm\"", f"{tool:.0f} rpm", f"I = 20, J = 1, {PLATES} plates",
-         "inferred: the plates are not given; " + verdict(_near(tool, STUDY_RPM, NEAR), "within 5 % of 300 rpm")],
-        ["the rigid string resonates \"near 900 rad/sec or 9000 rpm\"", f"{rigid:.0f} rad/s", f"RigidSDS, {PLATES} plates",
-         "inferred: the study gives no formation stiffness (ours: a flat punch on concrete, 1.21e9 N/m); "
-         + verdict(_near(rigid, RIGID_STUDY, CLOSE), "within 10 % of 900 rad/s")],
-        ["resonance falls with I", " / ".join(f"{r:.0f}" for r in by_i) + " rpm", "I = 15 / 20 / 25, J = 1",
-         verdict(falling(by_i), "linearised, falling")],
-        ["resonance rises with J", " / ".join(f"{r:.0f}" for r in by_j) + " rpm", "J = 1 / 2, I = 20",
-         verdict(by_j[1] > by_j[0], "linearised, rising")],
-        ["resonance falls with weight on bit", " / ".join(f"{r:.0f}" for r in by_wob) + " rpm",
-         "0 / 2 / 4 / 6 plates, I = 25, J = 2", verdict(falling(by_wob), "linearised, falling")],
-    ]
-    rows.append(_flat_claim(context) if "readings" in done else
-                ["the springs go flat \"at amplitudes greater than 1.4 mm\"", "-", "the readings stage", "not run"])
-    rows.append(_damping_claim(context) if "figure33" in done else
-                ["damping lowers the resonant peak", "-", "Figure 33", "not run"])
-    rows.append(["stack friction after eq. xxi-xxv", "the energy-consistent law by default, the study's as "
-                 "`friction_law = 1`", "chapter 5", "disputed: eq. xxv counts the surface friction once per disc in "
-                 "series (I times); each nested interface is pressed by its group's load (docs/friction.md in the "
-                 "repository derives it)"])
-    report.table(["the study", "ours", "configuration", "verdict"], rows, verdicts=3)
-
-
-def _flat_claim(context):
-    claim = "the springs go flat \"at amplitudes greater than 1.4 mm\""
-    frame = pd.read_csv(context.out / "readings.csv")
-    row = frame[(frame["reading"] == READING) & (frame["plates"] == PLATES)]
-    if row.empty:
-        return [claim, "-", f"{PLATES} plates", "not run"]
-    low, high = (float(row[c].iloc[0]) for c in ("not_flat_at", "flat_from"))
-    found = {"low": low if math.isfinite(low) else None, "high": high if math.isfinite(high) else None}
-    ours = _flat_text(found)
-    return [claim, ours, f"I = 20, J = 1, zeta = 0.15, {PLATES} plates",
-            f"{'reproduced' if flat_above(found) else 'disputed'}: not flat at 1.4 mm, flat within 10 % above it"]
-
-
-def _damping_claim(context):
-    claim = "damping lowers the resonant peak"
-    table = pd.read_csv(context.out / "figure33.csv")
-    peaks = table.groupby("zeta")["x_top_amplitude"].max()
-    falling = len(peaks) > 1 and all(b < a for a, b in zip(peaks, peaks.iloc[1:]))
-    return [claim, " / ".join(f"{a * 1e3:.2f}" for a in peaks) + " mm",
-            "Figure 33, zeta " + " / ".join(f"{z:g}" for z in peaks.index),
-            f"{'reproduced' if falling else 'disputed'}: co-simulated peaks, falling"]

@@ -12,11 +12,12 @@ import sympy as sp
 from pvard_cosim.blocks import Component, time
 from pvard_cosim.physics import (LDS_SPRINGS, DrillString as StringData, FrictionGeometry, formation_stiffness,
                                  friction_direction, stack_load)
+from pvard_cosim.physics import excitation
 from pvard_cosim.physics.stack import stack_length
 from pvard_cosim.physics.rig import (FORMATION_DAMPING_RATIO, LDS_STACK_SPACE, LDS_TOP_MASS, LOWER_BODY_MASS, SDS_RUBBERS,
                                      MAX_LOBES, MAX_RPM, RAMP, WOB_INTERCEPT, WOB_PER_PLATE, damping_coefficient, top_mass)
 from pvard_cosim.physics.friction import ENERGY, STUDY
-from pvard_cosim.physics.rubber import lab_damping_coefficient, zhong_damping_ns_per_mm, zhong_stiffness_kn_per_mm
+from pvard_cosim.physics.rubber import lab_damping_coefficient
 from pvard_cosim.physics.backend import SYMPY
 from pvard_cosim.physics.units import G
 
@@ -167,28 +168,6 @@ class RubberDamper(Damper):
         self.equation(self.f, d * self.v_rel if engaged is True else sp.Piecewise((d * self.v_rel, engaged), (0.0, True)))
 
 
-class ZhongRubber(PartialCompliant):
-    """Field-scale Buna-N rubber (Zhong 2015, eq. x-xi): dynamic stiffness and damping at the
-    excitation amplitude and frequency. They act about the static operating point: the discs
-    carry the static load, the rubber only the vibration (s_rel starts at 0).
-
-    Parameters: amplitude [m], frequency [Hz]
-    Calculated: c [N/m], d [N.s/m] (refused where the fit gives <= 0)
-    """
-
-    def __init__(self, name, amplitude=1e-3, frequency=15.0):
-        super().__init__(name)
-        a = self.parameter("amplitude", amplitude, "m", min=0.0, min_open=True, description="vibration amplitude")
-        self.set_start(self.s_rel, 0.0, nominal=a)
-        f = self.parameter("frequency", frequency, "Hz", min=0.0, min_open=True, description="vibration frequency")
-        c = self.parameter("c", 1e6 * zhong_stiffness_kn_per_mm(a / 1e-3, f), "N/m", description="dynamic stiffness")
-        d = self.parameter("d", 1e3 * zhong_damping_ns_per_mm(a / 1e-3, f), "N.s/m", description="dynamic damping")
-        message = "Zhong's rubber law at amplitude = %g m, frequency = %g Hz gives %s = %g; it must be > 0"
-        self.require(c > 0, message.replace("%s", "stiffness c [N/m]"), a, f, c)
-        self.require(d > 0, message.replace("%s", "damping d [N.s/m]"), a, f, d)
-        self.equation(self.f, c * self.s_rel + d * self.v_rel)
-
-
 class PVARDTool(Component):
     """The p-VARD tool: a Belleville stack in parallel with a rubber damper (4.2.3).
 
@@ -325,11 +304,11 @@ class BitRock(Component):
         rpm = self.parameter("rpm", rpm, "rpm", min=0.0, max=MAX_RPM, description="rotary speed")
         ramp = ramp_parameter(self, ramp)
         lobes = lobes_parameter(self, lobes)
-        omega = 2 * sp.pi * rpm / 60 * lobes
-        turned = time * rpm / 60
+        omega = excitation.omega(rpm, lobes, pi=sp.pi)
+        turned = time * excitation.revolutions_per_second(rpm)
         tau = turned / ramp  # evaluated only while turned < ramp, so ramp > 0 there
         r = sp.Piecewise((1, turned >= ramp), (tau**2 * (3 - 2 * tau), True))
-        dr = sp.Piecewise((0, turned >= ramp), (6 * tau * (1 - tau) * rpm / 60 / ramp, True))
+        dr = sp.Piecewise((0, turned >= ramp), (6 * tau * (1 - tau) * excitation.revolutions_per_second(rpm) / ramp, True))
         self.flange = self.flange("flange")
         self.s = self.output("s", a * r * sp.sin(omega * time), "m", description="rock displacement, down")
         self.equation(self.flange.v, a * (dr * sp.sin(omega * time) + r * omega * sp.cos(omega * time)))

@@ -10,10 +10,10 @@ from dataclasses import replace
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from ..archives import ZIP_DATE
-from ..fmu.description import BASE_UNITS
-from ..parameters import check, check_run
-from .coupling import plan
+from ...support.archives import ZIP_DATE
+from ...fmu.description import BASE_UNITS
+from ...parameters import check, check_run
+from ..plan import plan
 
 NAMESPACES = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
               'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '

@@ -1,7 +1,7 @@
-"""What fmus/ holds: the component FMUs of the co-simulation partitions, the system FMUs and the
-systems' coupling descriptions.
+"""What ``pvard_cosim/fmus/`` holds: the component FMUs of the co-simulation partitions, the
+system FMUs and the systems' coupling descriptions.
 
-Partition (DESIGN.md): stiff elements never straddle an FMU boundary. TopDrive answers a
+The partition (docs/fmus.md, "Co-Simulation partition"): stiff elements never straddle an FMU boundary. TopDrive answers a
 velocity to the force the p-VARD puts on it; PVARDTool answers forces to the velocities of its
 two ends; DrillString (lower body, string, bit, formation) answers its top velocity and the
 force on the rock; BitRock is the rock's motion (its force input is the reaction, unused).
@@ -13,7 +13,7 @@ from fmpy import read_model_description
 
 from pvard_cosim.blocks import FORCE_OUT, VELOCITY_OUT
 from pvard_cosim.fmu.build import FmuSpec
-from pvard_cosim.fmu.coupling import describe, text
+from pvard_cosim.fmu.coupling_description import describe, text
 from pvard_cosim.physics.rig import LDS_RUBBERS
 
 from .drilling import BitRock, DrillString, PneumaticTopDrive, PVARDTool, TopDrive

@@ -1,0 +1,20 @@
+"""The SSD's XML read by local name (SSP 1.0 and 2.0 differ only by namespace), and the error
+every refusal of a file raises."""
+
+from ...errors import PvardError
+
+
+class SSPError(PvardError, ValueError):
+    """The SSP cannot be run as it stands; the message names the element."""
+
+
+def _local(tag):
+    return tag.rsplit("}", 1)[-1]
+
+
+def _child(element, name):
+    return next((c for c in element if _local(c.tag) == name), None)
+
+
+def _children(element, name):
+    return [c for c in element if _local(c.tag) == name]

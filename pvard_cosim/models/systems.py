@@ -5,6 +5,8 @@ or wob (LDS), zeta, amplitude, rpm, ramp, lobes, mu_e, mu_s, friction_law, conta
 delta_stack, F_bit.
 """
 
+from types import SimpleNamespace
+
 from pvard_cosim.blocks import Component
 from pvard_cosim.physics import spring
 from pvard_cosim.physics.rig import LDS_RUBBERS, LDS_STROKE_LIMIT, LDS_TOP_MASS, MAX_RPM, RAMP
@@ -23,14 +25,11 @@ class RigidSDS(Component):
     def __init__(self, name="RigidSDS"):
         super().__init__(name)
         plates = self.parameter("plates", 2, min=0, integer=True, description="suspended WOB plates")
-        amplitude = self.parameter("amplitude", 0.5e-3, "m", min=0.0, description="rock displacement amplitude")
-        rpm = self.parameter("rpm", 200.0, "rpm", min=0.0, max=MAX_RPM, description="rotary speed")
-        ramp = ramp_parameter(self, RAMP)
-        lobes = lobes_parameter(self, 1)
+        excitation = rock_parameters(self)
         contact = contact_parameter(self, BILATERAL)
         top = self.add(TopDrive("top", plates))
         drill = self.add(DrillString("drill", top.weight, lower_body_mass=None, contact=contact, modal_mass=top.m))
-        rock = self.add(BitRock("rock", amplitude, rpm, ramp, lobes))
+        rock = self.add(BitRock("rock", *excitation))
         self.connect(top.flange_b, drill.flange_a)
         self.connect(drill.flange_b, rock.flange)
         self.bind(drill.string.s_rel_offset, drill.bit.s_start - top.s_start)
@@ -47,18 +46,11 @@ class CompliantSDS(Component):
         I = self.parameter("I", 20, min=1, integer=True, description="discs in series")
         J = self.parameter("J", 1, min=1, integer=True, description="discs in parallel")
         plates = self.parameter("plates", 2, min=0, integer=True, description="suspended WOB plates")
-        zeta = self.parameter("zeta", 0.15, min=0.0, description="rubber damping ratio")
-        amplitude = self.parameter("amplitude", 0.5e-3, "m", min=0.0, description="rock displacement amplitude")
-        rpm = self.parameter("rpm", 200.0, "rpm", min=0.0, max=MAX_RPM, description="rotary speed")
-        ramp = ramp_parameter(self, RAMP)
-        lobes = lobes_parameter(self, 1)
-        mu_e = self.parameter("mu_e", 0.0, min=0.0, max=1.0, description="edge friction coefficient")
-        mu_s = self.parameter("mu_s", 0.0, min=0.0, max=1.0, description="surface friction coefficient")
-        law = friction_law_parameter(self, ENERGY)
-        contact = contact_parameter(self, BILATERAL)
+        p = compliant_parameters(self)
         top = self.add(TopDrive("top", plates))
-        pvard = self.add(PVARDTool("pvard", SDS_SPRING, I, J, zeta, mu_e, mu_s, top.weight, top.m, friction_law=law))
-        assemble_compliant(self, top, pvard, amplitude, rpm, ramp, lobes, contact)
+        pvard = self.add(PVARDTool("pvard", SDS_SPRING, I, J, p.zeta, p.mu_e, p.mu_s, top.weight, top.m,
+                                   friction_law=p.law))
+        assemble_compliant(self, top, pvard, p)
 
 
 class CompliantLDS(Component):
@@ -73,27 +65,39 @@ class CompliantLDS(Component):
         I = self.parameter("I", 20, min=1, integer=True, description="discs in series")
         J = self.parameter("J", 2, min=1, integer=True, description="discs in parallel")
         wob = self.parameter("wob", 10e3, "N", min=0.0, max=100e3, description="static weight on bit")
-        zeta = self.parameter("zeta", 0.15, min=0.0, description="rubber damping ratio")
-        amplitude = self.parameter("amplitude", 0.5e-3, "m", min=0.0, description="rock displacement amplitude")
-        rpm = self.parameter("rpm", 200.0, "rpm", min=0.0, max=MAX_RPM, description="rotary speed")
-        ramp = ramp_parameter(self, RAMP)
-        lobes = lobes_parameter(self, 1)
-        mu_e = self.parameter("mu_e", 0.0, min=0.0, max=1.0, description="edge friction coefficient")
-        mu_s = self.parameter("mu_s", 0.0, min=0.0, max=1.0, description="surface friction coefficient")
-        law = friction_law_parameter(self, ENERGY)
-        contact = contact_parameter(self, BILATERAL)
+        p = compliant_parameters(self)
         top = self.add(PneumaticTopDrive("top", wob, LDS_TOP_MASS))
-        pvard = self.add(PVARDTool("pvard", None, I, J, zeta, mu_e, mu_s, top.weight, top.m, rubbers=LDS_RUBBERS,
-                                   spring=number, friction_law=law))
-        delta = assemble_compliant(self, top, pvard, amplitude, rpm, ramp, lobes, contact)
+        pvard = self.add(PVARDTool("pvard", None, I, J, p.zeta, p.mu_e, p.mu_s, top.weight, top.m, rubbers=LDS_RUBBERS,
+                                   spring=number, friction_law=p.law))
+        delta = assemble_compliant(self, top, pvard, p)
         self.output("stroke_used", delta / LDS_STROKE_LIMIT, description="stack compression / 32 mm tool travel")
 
 
-def assemble_compliant(system, top, pvard, amplitude, rpm, ramp, lobes, contact):
-    """Top drive - p-VARD - drill string (lower body, string, bit, formation) - rock; returns
-    the stack compression."""
-    drill = system.add(DrillString("drill", top.weight, contact=contact))
-    rock = system.add(BitRock("rock", amplitude, rpm, ramp, lobes))
+def rock_parameters(system):
+    """The rock's parameters of a system, in the order every system declares them: amplitude,
+    rpm, ramp, lobes (as :class:`BitRock` takes them)."""
+    amplitude = system.parameter("amplitude", 0.5e-3, "m", min=0.0, description="rock displacement amplitude")
+    rpm = system.parameter("rpm", 200.0, "rpm", min=0.0, max=MAX_RPM, description="rotary speed")
+    return amplitude, rpm, ramp_parameter(system, RAMP), lobes_parameter(system, 1)
+
+
+def compliant_parameters(system):
+    """The parameters a system with the p-VARD tool declares after its stack and its weight on
+    bit, in this order (the FMUs' value references follow it): zeta, the rock's, the stack's
+    friction (mu_e, mu_s, the law) and the bit's contact."""
+    zeta = system.parameter("zeta", 0.15, min=0.0, description="rubber damping ratio")
+    rock = rock_parameters(system)
+    mu_e = system.parameter("mu_e", 0.0, min=0.0, max=1.0, description="edge friction coefficient")
+    mu_s = system.parameter("mu_s", 0.0, min=0.0, max=1.0, description="surface friction coefficient")
+    return SimpleNamespace(zeta=zeta, rock=rock, mu_e=mu_e, mu_s=mu_s, law=friction_law_parameter(system, ENERGY),
+                           contact=contact_parameter(system, BILATERAL))
+
+
+def assemble_compliant(system, top, pvard, p):
+    """Top drive - p-VARD - drill string (lower body, string, bit, formation) - rock, with the
+    :func:`compliant_parameters` ``p``; returns the stack compression."""
+    drill = system.add(DrillString("drill", top.weight, contact=p.contact))
+    rock = system.add(BitRock("rock", *p.rock))
     system.connect(top.flange_b, pvard.flange_a)
     system.connect(pvard.flange_b, drill.flange_a)
     system.connect(drill.flange_b, rock.flange)

@@ -237,14 +237,20 @@ def check_rows(stop_time, interval):
                          "shorten the run or raise output_interval")
 
 
+def number_pair(name, value, what):
+    """``value`` as two floats (low, high), or a ValueError saying it must be ``what``."""
+    try:
+        if isinstance(value, (str, bytes)) or any(isinstance(v, (str, bool)) for v in value):
+            raise TypeError
+        low, high = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {shown(value)} must be {what}") from None
+    return low, high
+
+
 def check_speed_range(rpm):
     """(low, high) [rpm] of a speed range: two finite numbers, 0 < low < high."""
-    try:
-        if isinstance(rpm, (str, bytes)) or any(isinstance(v, (str, bool)) for v in rpm):
-            raise TypeError
-        low, high = (float(v) for v in rpm)
-    except (TypeError, ValueError):
-        raise ValueError(f"rpm = {shown(rpm)} must be a range (low, high) [rpm]") from None
+    low, high = number_pair("rpm", rpm, "a range (low, high) [rpm]")
     if not (math.isfinite(low) and math.isfinite(high) and 0 < low < high):
         raise ValueError(f"rpm = ({low:g}, {high:g}) must be a range 0 < low < high [rpm]")
     return low, high

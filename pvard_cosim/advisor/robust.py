@@ -35,6 +35,7 @@ from .. import sweep
 from ..modes import modes
 from ..orbits import frequency_response
 from ..orbits.response import stable_amplitudes
+from ..parameters import number_pair
 from .index import NAMES, broken, index_of, measured, tightest
 
 TOLERANCES = {"rpm": 0.03, "zeta": 0.2, "amplitude": 0.2}
@@ -119,12 +120,7 @@ def check_box(rpm_tolerance, zeta_tolerance, amplitude_tolerance, mu_range):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 <= value < 1):
             raise ValueError(f"{name}_tolerance = {value!r} must be a share in [0, 1) of the nominal value")
         shares[name] = float(value)
-    try:
-        if isinstance(mu_range, (str, bytes)) or any(isinstance(v, (str, bool)) for v in mu_range):
-            raise TypeError
-        low, high = (float(v) for v in mu_range)
-    except (TypeError, ValueError):
-        raise ValueError(f"mu_range = {mu_range!r} must be (low, high), the stack's friction coefficients") from None
+    low, high = number_pair("mu_range", mu_range, "(low, high), the stack's friction coefficients")
     if not (0 <= low <= 1 and 0 <= high <= 1):
         raise ValueError(f"mu_range = ({low:g}, {high:g}) is outside the allowed range [0, 1]")
     if low > high:

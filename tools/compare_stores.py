@@ -3,17 +3,19 @@
     python tools/compare_stores.py docs/study results
 
 Each CSV of the second folder against the same file of the first, rows matched by their grid
-values (a store's rows come in the order they finished), the advice tables apart (their rows follow the
+values (a store's rows come in the order they finished; rows only one side has are counted: a
+sweep that stops a group at its first answer runs a timing-dependent few more), the advice tables apart (their rows follow the
 judgement's order). Prints per file "same" or the columns that differ with their largest
 difference, and per file the rows that differ by more than ``MOVED`` of their amplitude with their
 converged flag: a settled row that moves is a changed answer, an unsettled one (an impacting stack
-whose run never repeats) is not a value to begin with.
+whose run never repeats) is not a value to begin with. Last, each stage's part of the report
+(``stages/<stage>.json``: its texts, tables and figures' captions) block by block.
 """
 
+import json
 import sys
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 TIMING = ("wall", "seconds", "elapsed", "cpu")
@@ -31,9 +33,13 @@ def keys_of(table):
 
 def compare(old, new):
     a, b = pd.read_csv(old), pd.read_csv(new)
-    a, b = (t.iloc[keys_of(t).argsort(kind="stable")].reset_index(drop=True) for t in (a, b))
-    if a.shape != b.shape or list(a.columns) != list(b.columns):
-        return f"rows or columns differ: {a.shape} against {b.shape}", None
+    if list(a.columns) != list(b.columns):
+        return f"columns differ: {list(a.columns)} against {list(b.columns)}", None
+    a, b = (t.set_axis(keys_of(t)) for t in (a, b))
+    first, second = a.index.difference(b.index), b.index.difference(a.index)
+    only = [f"{len(first)} rows only in the first, {len(second)} only in the second"] if len(first) or len(second) else []
+    common = a.index.intersection(b.index)
+    a, b = a.loc[common], b.loc[common]
     differ = []
     for column in a.columns:
         if any(word in column for word in TIMING):
@@ -52,9 +58,10 @@ def compare(old, new):
     if "x_top_amplitude" in a and "converged" in a:
         share = (a["x_top_amplitude"] - b["x_top_amplitude"]).abs() / a["x_top_amplitude"].abs()
         rows = a[share > MOVED]
-        moved = (f"{len(rows)} rows move by > {MOVED:g} of their amplitude, "
+        moved = (f"{len(rows)} of the {len(common)} rows in both move by > {MOVED:g} of their amplitude, "
                  f"{int(rows['converged'].astype(bool).sum())} of them settled")
-    return ("same" if not differ else "differ: " + ", ".join(differ)), moved
+    said = "same" if not differ and not only else "differ: " + ", ".join(only + differ)
+    return said, moved
 
 
 def main(old, new):
@@ -71,6 +78,13 @@ def main(old, new):
     for path in sorted(old.rglob("*.csv")):
         if not (new / path.relative_to(old)).exists():
             print(f"{path.relative_to(old)}: gone")
+    for path in sorted((old / "stages").glob("*.json")):  # each stage's part of the report
+        other = new / "stages" / path.name
+        if other.exists():
+            a, b = (json.loads(p.read_text())["blocks"] for p in (path, other))
+            changed = [k for k, (x, y) in enumerate(zip(a, b)) if x != y]
+            print(f"report stage {path.stem}: " + ("the same blocks (its time apart)" if a == b else
+                  f"{len(a)} against {len(b)} blocks, blocks {changed} differ"))
 
 
 if __name__ == "__main__":

@@ -64,11 +64,24 @@ def compare(old, new):
     return said, moved
 
 
+def compare_in_order(old, new):
+    """An advice table, whose order is the judgement's: the same rows in the same order, cell by cell."""
+    a, b = pd.read_csv(old), pd.read_csv(new)
+    if a.shape != b.shape or list(a.columns) != list(b.columns):
+        return f"differ: {a.shape} against {b.shape}"
+    columns = [c for c in a.columns if not any(word in c for word in TIMING)]
+    cells = a[columns].astype(object).fillna("NA").astype(str) != b[columns].astype(object).fillna("NA").astype(str)
+    changed = sorted({c for c in columns if cells[c].any()})
+    return "same, row by row" if not changed else f"differ in {int(cells.values.sum())} cells: {', '.join(changed)}"
+
+
 def main(old, new):
     old, new = Path(old), Path(new)
     for path in sorted(new.rglob("*.csv")):
         relative = path.relative_to(new)
         if "advice" in str(relative):
+            if relative.parent == Path(".") and (old / relative).exists():  # an advice table: row by row
+                print(f"{relative}: {compare_in_order(old / relative, path)}")
             continue
         if not (old / relative).exists():
             print(f"{relative}: new")

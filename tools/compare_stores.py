@@ -79,9 +79,8 @@ def main(old, new):
     old, new = Path(old), Path(new)
     for path in sorted(new.rglob("*.csv")):
         relative = path.relative_to(new)
-        if "advice" in str(relative):
-            if relative.parent == Path(".") and (old / relative).exists():  # an advice table: row by row
-                print(f"{relative}: {compare_in_order(old / relative, path)}")
+        if relative.name.startswith("advice_") and relative.parent == Path(".") and (old / relative).exists():
+            print(f"{relative}: {compare_in_order(old / relative, path)}")  # an advice table: row by row
             continue
         if not (old / relative).exists():
             print(f"{relative}: new")

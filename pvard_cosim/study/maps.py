@@ -28,7 +28,7 @@ def maps(context, report):
         name = "_".join(["map", system, "rpm", y] + [f"{n}={v:g}" for n, v in base.items()])
         table = operating_map(system, "rpm", y, x_range, y_range, points, base, scheduler=context.scheduler,
                               store=context.out / "maps" / f"{name}.csv", progress=context.progress,
-                              bistable=False if context.quick else "screen")
+                              bistable=not context.quick, follow=False)
         png = plots.operating_map(table, context.out / "maps" / f"{name}.png", system, "rpm", y, table.attrs["ridge"])
         report.figure(context.relative(png), f"Operating map, {label}: rpm x {y}", f"maps/{name}.csv")
         found = outcomes(table)

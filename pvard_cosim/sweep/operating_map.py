@@ -39,7 +39,8 @@ def _known_true(value):
 
 
 def operating_map(system, x="rpm", y="amplitude", x_range=(50.0, 600.0), y_range=(0.2e-3, 2e-3), points=12,
-                  base=None, master=MASTER, step=None, scheduler=None, store=None, progress=True, bistable=True):
+                  base=None, master=MASTER, step=None, scheduler=None, store=None, progress=True, bistable=True,
+                  follow=True):
     """The sweep table of the map (:func:`pvard_cosim.sweep.run_points`); ``attrs["ridge"]``:
     (natural frequency, y) per row against rpm, for the figure."""
     from .grid import points_of
@@ -64,6 +65,6 @@ def operating_map(system, x="rpm", y="amplitude", x_range=(50.0, 600.0), y_range
             if x_range[0] <= resonance <= x_range[1]:
                 todo.append({**base, y: value, "rpm": resonance})
     table = run_points(system, todo, master=master, step=step, scheduler=scheduler, store=store, progress=progress,
-                       bistable=bistable)
+                       bistable=bistable, follow=follow)
     table.attrs["ridge"] = ridge
     return table

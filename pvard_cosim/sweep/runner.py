@@ -27,24 +27,25 @@ COSTS = Path(__file__).with_name("costs.json")  # what bench/bench_sweep.py --sa
 
 
 def run(system, grid, *, base=None, master=MASTER, step=None, engine="cosimulation", start="periodic",
-        scheduler=None, store=None, progress=True, bistable=True, replace=None):
+        scheduler=None, store=None, progress=True, bistable=True, follow=True, replace=None):
     """A DataFrame with one row per grid point: the grid columns and the metrics of
     :func:`~pvard_cosim.analysis.steady_state.steady_state`. ``engine``: "cosimulation" (the component
     FMUs, by ``master`` at ``step``: defaults that meet the validation targets), "fmu" (the
     system FMU) or "reference" (the reference ODE); ``start``: "periodic" or "rest". With
     ``bistable`` (the default) each row also says whether another stable orbit coexists at its
-    point, and that orbit's amplitude (:mod:`.bistable`); ``bistable="screen"`` only screens: a
+    point, and that orbit's amplitude (:mod:`.bistable`); with ``follow=False`` it only screens: a
     row whose setting may fold gets an unknown ``bistable`` (NA), without the continuation that
     would tell. ``replace``: user FMUs in place of
     components, as :func:`~pvard_cosim.master.cosimulate` takes them (co-simulated only, without
     the bistable judgement, which follows the system FMU; a store holds one replacement's rows:
     name it for it, as the command line does)."""
     return run_points(system, points_of(system, grid, base), master=master, step=step, engine=engine, start=start,
-                      scheduler=scheduler, store=store, progress=progress, bistable=bistable, replace=replace)
+                      scheduler=scheduler, store=store, progress=progress, bistable=bistable, follow=follow,
+                      replace=replace)
 
 
 def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation", start="periodic", scheduler=None,
-               store=None, progress=True, bistable=True, replace=None, enough=None):
+               store=None, progress=True, bistable=True, follow=True, replace=None, enough=None):
     """As :func:`run`, for a list of points (each a dict of parameter values) instead of a grid.
     ``enough=(group, test)``: ``group(point)`` names a point's group and ``test(row)`` whether a
     row answers its group; the points then run in the order given, one per worker at a time, and
@@ -53,6 +54,9 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
     from ..master.algorithms import master_class
 
     master_class(master)
+    for name, value in (("bistable", bistable), ("follow", follow)):
+        if not isinstance(value, bool):
+            raise ValueError(f"{name} = {shown(value)} must be True or False")
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r} is not one of {', '.join(ENGINES)}")
     if start not in STARTS:
@@ -103,12 +107,12 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
         if bistable:
             from . import bistable as judging
         # settings followed as their points complete, where every point names the same parameters
-        follow = bistable and bistable != "screen" and enough is None and "rpm" in names \
+        alongside = bistable and follow and enough is None and "rpm" in names \
             and all(len(p) == len(names) for p in points)
-        curves = judging.FollowedCurves(Path(store) if store else None) if follow else None
+        curves = judging.FollowedCurves(Path(store) if store else None) if alongside else None
         with Workers(scheduler) as workers:  # a Ctrl-C anywhere in the loop ends them
             answered = None
-            if follow:
+            if alongside:
                 stored = results.load() if results and done else pd.DataFrame()
                 stored = stored[stored["point_key"].isin({key(p) for p in points})] if len(stored) else stored
                 running = judging.alongside(workers, system, calls, names, stored, curves)
@@ -152,7 +156,7 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
                            f"({type(why).__name__}: {why}; first at {point}){where}")
     if bistable and not table.empty:
         table = judging.judge(system, table, names, scheduler, Path(store) if store else None, progress,
-                              follow=bistable != "screen", curves=curves)
+                              follow=follow, curves=curves)
         if results:
             results.judged(table)
     return table

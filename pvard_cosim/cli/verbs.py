@@ -247,7 +247,7 @@ def cmd_advise(args):
           .to_string(index=False, float_format=lambda v: f"{v:.4g}", max_colwidth=100))
     csv, verdicts = out / f"advice_{args.system}.csv", out / f"advice_{args.system}.md"
     write_csv(table, csv)
-    write_text("".join(f"{line}\n\n" for line in said), verdicts)
+    write_text(verdicts, "".join(f"{line}\n\n" for line in said))
     print(csv)
     print(verdicts)
     print(plots.advice_figure(table, out / f"advice_{args.system}.png", names,

@@ -5,9 +5,11 @@ that parameters, the CLI, the lumped model's users and the masters read. Imports
 package: the catalog is below every one of them."""
 
 import json
+from collections.abc import Mapping
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
+from types import MappingProxyType
 
 from fmpy import read_model_description
 
@@ -45,6 +47,37 @@ def system_defaults(system, folder=FMUS):
     """{name: start value} of ``system``'s parameters, as its system FMU declares them."""
     variables = model_variables(Path(folder) / f"{system}.fmu")
     return {name: _number(variables[name]) for name in description(system, folder)["parameters"]}
+
+
+def top_level_defaults(system, folder=FMUS):
+    """{name: start value} of ``system``'s own parameters (no component path), in declaration order."""
+    return {n: v for n, v in system_defaults(system, folder).items() if "." not in n}
+
+
+def bodies(system, folder=FMUS):
+    """The paths of ``system``'s bodies (each with ``<body>.s_start``/``v_start``), in the order
+    the system FMU declares them: the order of its state vector."""
+    return tuple(n[: -len(".s_start")] for n in system_defaults(system, folder) if n.endswith(".s_start"))
+
+
+class BySystem(Mapping):
+    """{system: ``read(system)``} over the systems ``fmus/`` holds, each read on first use and
+    kept (read-only: every caller shares it)."""
+
+    def __init__(self, read):
+        self._read = lru_cache(maxsize=None)(read)
+
+    def __getitem__(self, system):
+        if system not in systems():
+            raise KeyError(system)
+        value = self._read(system)
+        return MappingProxyType(value) if isinstance(value, dict) else value
+
+    def __iter__(self):
+        return iter(systems())
+
+    def __len__(self):
+        return len(systems())
 
 
 def _number(variable):

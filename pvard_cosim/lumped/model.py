@@ -17,27 +17,20 @@ import numpy as np
 
 from ..physics import (SPRINGS, DrillString, SpringStack, formation_stiffness, friction_direction, lab_damping,
                        spring, weight_on_bit)
+from ..catalog import BySystem, bodies, top_level_defaults
 from ..physics import excitation
 from ..physics.checks import check_count, check_range
 from ..physics.rig import (FORMATION_DAMPING_RATIO, LDS_RUBBERS, LDS_STACK_SPACE, LDS_STROKE_LIMIT, LDS_TOP_MASS,
-                           LOWER_BODY_MASS, RAMP, SDS_RUBBERS, damping_coefficient)
+                           LOWER_BODY_MASS, SDS_RUBBERS, damping_coefficient)
 from ..physics.backend import SCALAR
 from ..physics.stack import FRICTION_RATE, stack_length
 from ..physics.units import G, INCH
 
-DEFAULTS = {
-    "RigidSDS": {"plates": 2, "amplitude": 0.5e-3, "rpm": 200.0, "ramp": RAMP, "lobes": 1, "contact": 0},
-    "CompliantSDS": {"I": 20, "J": 1, "plates": 2, "zeta": 0.15, "amplitude": 0.5e-3, "rpm": 200.0, "ramp": RAMP,
-                     "lobes": 1, "mu_e": 0.0, "mu_s": 0.0, "friction_law": 0, "contact": 0},
-    "CompliantLDS": {"spring": 3, "I": 20, "J": 2, "wob": 10e3, "zeta": 0.15, "amplitude": 0.5e-3, "rpm": 200.0,
-                     "ramp": RAMP, "lobes": 1, "mu_e": 0.0, "mu_s": 0.0, "friction_law": 0, "contact": 0},
-}
-
-
-# The bodies of each system by their path in the system FMU, in the order of the state vector
-# (positions, then velocities); "<body>.s_start" and "<body>.v_start" start a run off equilibrium.
-BODIES = {"RigidSDS": ("top", "drill.bit"), "CompliantSDS": ("top", "drill.lower", "drill.bit"),
-          "CompliantLDS": ("top", "drill.lower", "drill.bit")}
+# Each system's own parameters with their defaults, and its bodies by their path in the system FMU
+# in the order of the state vector (positions, then velocities; "<body>.s_start" and
+# "<body>.v_start" start a run off equilibrium): as the FMUs declare them (catalog.py).
+DEFAULTS = BySystem(top_level_defaults)
+BODIES = BySystem(bodies)
 
 
 def start_names(system):

@@ -1,5 +1,7 @@
 """Shared fixtures."""
 
+import shutil
+import zipfile
 from ctypes import byref
 
 import pytest
@@ -8,6 +10,7 @@ from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.logging import addLoggerProxy
 
 from fmu_helpers import Instance
+from runtime_helpers import FIXTURE, MODEL_ID, build_binary
 
 # fmpy formats an FMU's variadic log messages in C (fmpy/logging) and passes the text on to ONE
 # process-wide Python logger: the last one given to addLoggerProxy, which fmpy's simulate_fmu(
@@ -41,3 +44,17 @@ def instance(tmp_path):
         except Exception:
             pass
         item.fmu.freeInstance()
+
+
+@pytest.fixture(scope="session")
+def fmu(tmp_path_factory):
+    """The fixture FMU: (path of the .fmu, its extracted folder)."""
+    root = tmp_path_factory.mktemp("fmu")
+    unzipped = root / MODEL_ID
+    build_binary(FIXTURE, unzipped / "binaries" / "linux64" / f"{MODEL_ID}.so")
+    shutil.copy(FIXTURE / "modelDescription.xml", unzipped)
+    path = root / f"{MODEL_ID}.fmu"
+    with zipfile.ZipFile(path, "w") as z:
+        for f in unzipped.rglob("*"):
+            z.write(f, f.relative_to(unzipped))
+    return path, unzipped

@@ -1,15 +1,18 @@
-"""The committed FMUs and an fmpy instance of one whose log messages are kept."""
+"""The committed FMUs, an fmpy instance of one whose log messages are kept, and the sanitizers' build flags."""
 
+import os
+import subprocess
 from ctypes import byref
-from pathlib import Path
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Model, FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.logging import addLoggerProxy
 
 from pvard_cosim.catalog import FMUS
+
 SYSTEM_FMUS = ["RigidSDS", "CompliantSDS", "CompliantLDS"]
 COMPONENT_FMUS = ["TopDrive", "PVARDTool", "DrillString", "BitRock"]
+SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g", "-O1"]
 
 
 def fmu_path(name):
@@ -56,3 +59,8 @@ class Instance:
         self.fmu.enterInitializationMode()
         self.set(**values)
         self.fmu.exitInitializationMode()
+
+
+def libasan():
+    found = subprocess.run(["gcc", "-print-file-name=libasan.so"], capture_output=True, text=True).stdout.strip()
+    return found if os.path.isabs(found) and os.path.exists(found) else None

@@ -1,6 +1,8 @@
-"""The tool-setting advisor: the p-VARD index and its constraints, the rigs' speeds and parts,
-the search, and the worst case over the box (the rig's tolerances and the stack's friction) that
-decides the recommendation, re-checked by continuation on the system FMU and on the reference ODE."""
+"""Tests of pvard_cosim.advisor, the tool-setting advisor: the index, the search, the worst case over the box."""
+
+# The p-VARD index and its constraints, the rigs' speeds and parts, the search, and the worst case
+# over the box (the rig's tolerances and the stack's friction) that decides the recommendation,
+# re-checked by continuation on the system FMU and on the reference ODE; bad input refused first.
 
 import math
 import warnings
@@ -49,12 +51,14 @@ def lds():
     return advise("CompliantLDS", settings={"spring": [3], "I": [10], "J": [2, 3], "wob": [5e3], "zeta": [0.05, 0.15]})
 
 
+@pytest.mark.slow
 def test_every_row_is_at_a_speed_of_the_rig_and_says_what_was_searched(advice):
     assert set(advice["rpm"]) <= {300.0, 600.0} and not advice.empty
     assert advice.attrs["rig"] == {"name": "SDS", "speeds": [300.0, 600.0]}
     assert advice.attrs["mu"] == MU_RANGE and set(advice["mu_e"]) == {sum(MU_RANGE) / 2}  # nominal: the middle
 
 
+@pytest.mark.slow
 def test_every_setting_is_counted_once_infeasible_pruned_or_run(advice):
     counts = advice.attrs
     assert counts["settings"] == 12
@@ -62,6 +66,7 @@ def test_every_setting_is_counted_once_infeasible_pruned_or_run(advice):
     assert counts["infeasible"] + counts["pruned"] + run == counts["settings"]
 
 
+@pytest.mark.slow
 def test_a_setting_runs_at_a_rig_speed_only_where_its_resonance_reaches_it(advice):
     run = {(*key, rpm) for *key, rpm in advice[~advice["neighbour"]][NAMES + ["rpm"]].to_numpy().tolist()}
     for values in np.array(np.meshgrid(*SMALL.values())).T.reshape(-1, len(SMALL)).tolist():
@@ -79,6 +84,7 @@ def test_a_setting_runs_at_a_rig_speed_only_where_its_resonance_reaches_it(advic
                 assert (*values, speed) not in run, (setting, speed, mode["rpm"])
 
 
+@pytest.mark.slow
 def test_the_index_is_the_dynamic_over_the_static_weight_on_bit_or_zero_where_a_constraint_fails(advice):
     dynamic = (advice["F_bit_max"] - advice["F_bit_min"]) / 2 / advice["F_bit_mean"]
     failed = advice[list(CONSTRAINTS)].any(axis=1) | ~advice["converged"].astype(bool)
@@ -95,6 +101,7 @@ def test_the_index_is_the_dynamic_over_the_static_weight_on_bit_or_zero_where_a_
     assert (advice.loc[judged, "worst_index"] <= advice.loc[judged, "index"] + 1e-12).all()
 
 
+@pytest.mark.slow
 def test_the_rows_come_survivors_first_then_the_rest_each_with_why(advice):
     ranks = advice["verdict"].map({"recommended": 0, "survives": 1, "bounded": 2, "not judged": 3, "rejected": 4})
     assert ranks.is_monotonic_increasing and ranks.notna().all()
@@ -106,6 +113,7 @@ def test_the_rows_come_survivors_first_then_the_rest_each_with_why(advice):
     assert (advice.loc[advice["verdict"] != "recommended", "why"].str.len() > 0).all()
 
 
+@pytest.mark.slow
 def test_each_row_names_the_parts_its_setting_means_on_the_rig(advice):
     row = advice.iloc[0]
     assert row["disc"] == "9712K86" and row["rubbers"] == 3
@@ -117,6 +125,7 @@ def test_each_row_names_the_parts_its_setting_means_on_the_rig(advice):
     assert row["stack_height"] == pytest.approx(row["I"] * (0.048 + row["J"] * 0.045) * 25.4, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_the_static_wob_is_the_weight_of_everything_above_the_bit(advice):
     # over a periodic orbit every body's mean acceleration is zero: the bit's mean force is the
     # top weight plus the weight below the stack (lower body and bit), the same for every setting
@@ -137,11 +146,13 @@ def test_a_fatigue_life_below_the_hours_required_zeroes_the_index():
     assert enough["index"].iloc[0] == pytest.approx(600.0 / 900.0)
 
 
+@pytest.mark.slow
 def test_requiring_more_hours_never_raises_the_best_index(advice):
     best = [index_of("CompliantSDS", advice, hours)["index"].max() for hours in (1, 10, 100, 1e3, 1e4, 1e6)]
     assert all(later <= earlier for earlier, later in zip(best, best[1:]))
 
 
+@pytest.mark.slow
 def test_the_recommended_setting_re_simulated_has_the_reported_index_and_margins(advice):
     # cosimulate on its own (periodic start, unramped, at the default master's step on a whole
     # number of samples per revolution, long enough to settle), the index and the bit-contact
@@ -149,7 +160,7 @@ def test_the_recommended_setting_re_simulated_has_the_reported_index_and_margins
     # 0.02 % of the reference in amplitude; a sampled extreme is off by up to 0.05 %, docs/validation/validation.md)
     from pvard_cosim import cosimulate
     from pvard_cosim.modes import periodic_start
-    from pvard_cosim.sweep import sampling_step
+    from pvard_cosim.master.excitation import sampling_step
 
     best = advice.iloc[0]
     point = values(best, (*SMALL, "amplitude", "mu_e", "mu_s")) | {"rpm": float(best["rpm"])}
@@ -163,6 +174,7 @@ def test_the_recommended_setting_re_simulated_has_the_reported_index_and_margins
     assert last["F_bit"].min() / wob == pytest.approx(best["bit_contact_margin"], rel=5e-3)
 
 
+@pytest.mark.slow
 def test_the_recommendation_keeps_its_index_and_no_flag_at_every_corner_and_inside_its_box(advice):
     # re-simulated by the sweep (co-simulation from the linearised periodic start, settled):
     # another engine than the continuation on the system FMU that judged it; the box's 18 samples
@@ -192,19 +204,6 @@ def test_a_stack_that_goes_flat_at_the_target_speed_is_never_recommended():
     assert not (table["verdict"] == "recommended").any() or not bool(table.iloc[0]["flat"])
 
 
-def test_stresses_scale_with_the_deflection_as_the_standard_says():
-    # sigma_OM is linear in s; the edge stresses are s times a linear function of s (u = h0/t - s/2t)
-    from pvard_cosim.physics import spring
-
-    disc = spring("SDS")
-    s = np.linspace(0.1, 1.0, 10) * disc.free_height
-    sigma = disc.stresses(s)
-    np.testing.assert_allclose(sigma["OM"] / s, sigma["OM"][0] / s[0], rtol=1e-12)
-    for point in ("I", "II", "III", "IV"):
-        per_s = sigma[point] / s
-        np.testing.assert_allclose(np.diff(per_s, 2), 0.0, atol=1e-9 * np.abs(per_s).max())
-
-
 def test_the_old_knife_edge_pick_fails_at_the_rigs_tolerances():
     # nominally the best of the frictionless search (index 0.80 at 350 rpm over the static downhole
     # WOB); 3 % slower, or with a little more rock or a little less damping, its stack lifts off
@@ -216,6 +215,7 @@ def test_the_old_knife_edge_pick_fails_at_the_rigs_tolerances():
     assert at_350["worst_index"] == 0 and "zeta -20 %, rock +20 %, mu 0" in at_350["worst_case"]
 
 
+@pytest.mark.slow
 def test_where_nothing_survives_the_nearest_one_step_change_that_does_is_said():
     # I = 20, J = 1, no plates, zeta = 0.15 at 300 rpm: nominally 0.40, its discs' life runs short at a
     # corner of its box (the main job's advice); one disc more in series moves its resonance down
@@ -264,6 +264,7 @@ def test_a_speed_the_rig_cannot_run_is_said_in_one_line_naming_its_speeds():
             advise("CompliantSDS", speeds=[600, 300], hours=0)
 
 
+@pytest.mark.slow
 def test_the_command_prints_the_verdicts_and_writes_the_table_and_figure(tmp_path, capsys):
     argv = ["advise", "CompliantSDS", "--setting", "I=20:22", "--setting", "J=1", "--setting", "plates=0",
             "--setting", "zeta=0.15", "--speeds", "300", "--out", str(tmp_path), "--top", "2"]
@@ -276,6 +277,7 @@ def test_the_command_prints_the_verdicts_and_writes_the_table_and_figure(tmp_pat
     assert {"disc", "rubber_damping", "stack_height", "tightest", "tightest_margin", "tightest_where"} <= set(table)
 
 
+@pytest.mark.slow
 def test_an_interrupted_advice_keeps_what_it_computed_and_a_rerun_resumes_it(tmp_path, monkeypatch):
     settings = {"I": [21, 22], "J": [1], "plates": [0], "zeta": [0.15]}
     whole = advise("CompliantSDS", speeds=[300], settings=settings)
@@ -298,6 +300,36 @@ def test_an_interrupted_advice_keeps_what_it_computed_and_a_rerun_resumes_it(tmp
     again = advise("CompliantSDS", speeds=[300], settings=settings, store=tmp_path)
     assert (tmp_path / "advice_CompliantSDS_judged.jsonl").read_bytes() == judged  # every judgement kept, none redone
     pd.testing.assert_frame_equal(again[columns], whole[columns])
+
+
+@pytest.mark.parametrize("options, message", [
+    (dict(amplitude=math.nan), r"amplitude = nan is outside the allowed range \[0, inf\)"),
+    (dict(amplitude=-1e-3), r"amplitude = -0.001 is outside the allowed range"),
+    (dict(rpm="25"), r"rpm = '25' must be a range \(low, high\)"),
+    (dict(rpm=(250,)), r"rpm = \(250,\) must be a range \(low, high\)"),
+    (dict(rpm=(250, 300, 350)), r"rpm = \(250, 300, 350\) must be a range"),
+    (dict(hours=True), r"hours = True must be a finite number of hours > 0"),
+    (dict(settings={"I": []}), r"settings\['I'\] = \[\] must be a non-empty list of values"),
+    (dict(settings={"I": 20}), r"settings\['I'\] = 20 must be a non-empty list of values"),
+    (dict(settings={"I": "20"}), r"settings\['I'\] = '20' must be a non-empty list of values"),
+    (dict(settings={"I": [20, 20.0]}), r"settings\['I'\] lists 20 more than once"),
+    (dict(settings={"foo": [1, 2]}), r"CompliantSDS has no parameter 'foo'"),
+    (dict(settings={"zeta": [math.nan]}), r"zeta = nan is outside the allowed range"),
+    (dict(settings={"rpm": [300]}), r"settings: rpm is advise's own argument rpm \(or speeds\)"),
+    (dict(settings={"amplitude": [1e-3]}), r"settings: amplitude is advise's own argument amplitude"),
+    (dict(settings={"I": range(1, 10**7)}), r"settings\['I'\] has more than 1e\+04 values"),
+    (dict(settings={"I": range(1, 201)}), r"the search has 1.26e\+04 settings; at most 1e\+04"),  # x 3 J x 7 x 3
+    (dict(settings={"plates": [1000]}), r"none of the 189 settings is feasible; the first: .*exceeds what the stack "
+                                        r"carries before it is flat"),
+], ids=lambda v: str(v)[:40])
+def test_the_advisor_refuses_bad_input_before_any_work(options, message):
+    with pytest.raises(ValueError, match=message):
+        advise("CompliantSDS", **options)
+
+
+def test_the_lds_advisor_checks_its_settings_too():
+    with pytest.raises(ValueError, match=r"spring = 5 is outside the allowed range \[1, 4\]"):
+        advise("CompliantLDS", settings={"spring": [5]})
 
 
 # --- the default advice of each rig, re-checked over its box -----------------------------------

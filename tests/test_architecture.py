@@ -1,6 +1,8 @@
-"""The package's import graph, read from the source (``ast``, every import, at module level or
-inside a function): no circles, and the independent reference ODE imported by nothing on the
-product's path that must stay independent of it (docs/architecture.md)."""
+"""Tests of the package's import graph: no circles, the reference kept off the product's path."""
+
+# The package's import graph, read from the source (``ast``, every import, at module level or
+# inside a function): no circles, and the independent reference ODE imported by nothing on the
+# product's path that must stay independent of it (docs/architecture.md).
 
 import ast
 from pathlib import Path

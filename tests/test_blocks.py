@@ -1,4 +1,4 @@
-"""The equation-block language: causalisation of small assemblies and its structural errors."""
+"""Tests of pvard_cosim.blocks, the equation-block language: causalisation and its structural errors."""
 
 import pytest
 import sympy as sp

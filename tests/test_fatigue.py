@@ -1,5 +1,6 @@
-"""Disc-spring stresses and fatigue life, against the standard's formulas and manufacturers'
-worked examples (E = 206 GPa, nu = 0.3, as the examples take them)."""
+"""Tests of pvard_cosim.physics.fatigue: disc-spring stresses and fatigue life, against the standard's formulas."""
+
+# ... and manufacturers' worked examples (E = 206 GPa, nu = 0.3, as the examples take them).
 
 import math
 
@@ -91,3 +92,16 @@ def test_group_3_and_very_short_lives_are_not_estimated():
     d = disc(40, 20.4, 1.0, 2.3)
     full = fatigue_life(d, 0.0, d.free_height)
     assert math.isnan(full.cycles) or full.cycles >= 1e4
+
+
+def test_stresses_scale_with_the_deflection_as_the_standard_says():
+    # sigma_OM is linear in s; the edge stresses are s times a linear function of s (u = h0/t - s/2t)
+    from pvard_cosim.physics import spring
+
+    disc = spring("SDS")
+    s = np.linspace(0.1, 1.0, 10) * disc.free_height
+    sigma = disc.stresses(s)
+    np.testing.assert_allclose(sigma["OM"] / s, sigma["OM"][0] / s[0], rtol=1e-12)
+    for point in ("I", "II", "III", "IV"):
+        per_s = sigma[point] / s
+        np.testing.assert_allclose(np.diff(per_s, 2), 0.0, atol=1e-9 * np.abs(per_s).max())

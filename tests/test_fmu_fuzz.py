@@ -1,11 +1,12 @@
-"""Random FMI call sequences against every FMU, built from the current sources: calls in any
-order, invalid value references, bad values (NaN, +-inf, +-1e308, 0, negative, huge integers),
-corrupted serialized FMU states and odd step sizes, Co-Simulation and Model Exchange.
+"""Tests of every FMU's C (fmu/ codegen and runtime) by random FMI call sequences, bad values and states."""
 
-Each FMU runs in a subprocess with a timeout: a crash shows as a negative return code, a hang
-as the timeout. No call may return fmi2OK or fmi2Warning with a value that is not finite, and
-no corrupted FMU state may be accepted. Deterministic: fixed seeds, a fixed number of calls.
-"""
+# Random FMI call sequences against every FMU, built from the current sources: calls in any
+# order, invalid value references, bad values (NaN, +-inf, +-1e308, 0, negative, huge integers),
+# corrupted serialized FMU states and odd step sizes, Co-Simulation and Model Exchange.
+#
+# Each FMU runs in a subprocess with a timeout: a crash shows as a negative return code, a hang
+# as the timeout. No call may return fmi2OK or fmi2Warning with a value that is not finite, and
+# no corrupted FMU state may be accepted. Deterministic: fixed seeds, a fixed number of calls.
 
 import json
 import math
@@ -30,7 +31,9 @@ if __name__ == "__main__":  # the driver subprocess needs fmpy only
 else:
     from pvard_cosim.fmu.build import build
     from pvard_cosim.models.fmus import ALL
-    from test_sanitizers import SANITIZE, libasan
+    from fmu_helpers import SANITIZE, libasan
+
+pytestmark = pytest.mark.slow  # the whole file
 
 SEEDS = range(16)
 ACTIONS = 250  # per seed and interface type; a few FMI calls each

@@ -1,6 +1,9 @@
-"""The committed FMUs, as importers see them: fmpy (validate, simulate, CS and ME), libcosim,
-FMU state, bad parameters, and the physics at rest."""
+"""Tests of the committed FMUs (pvard_cosim/fmus, built by pvard_cosim.fmu) as importers see them."""
 
+# The committed FMUs, as importers see them: fmpy (validate, simulate, CS and ME), libcosim,
+# FMU state, bad parameters, and the physics at rest.
+
+import os
 import shutil
 import subprocess
 import sys
@@ -233,6 +236,7 @@ def test_two_builds_give_identical_archives(tmp_path):
     assert first == second
 
 
+@pytest.mark.slow
 def test_build_check_passes_on_the_committed_fmus_and_catches_a_stale_one(tmp_path, capsys):
     assert main(["build", "--check", "--out", str(FMUS)]) == 0
     stale = tmp_path / "fmus"
@@ -274,3 +278,22 @@ def test_regularised_friction_traces_the_chapter_5_hysteresis_loop():
     assert area == pytest.approx(quasi_static, rel=0.02)
     delta, load = last_cycle(0.0)
     assert abs(np.trapezoid(load, delta)) < 0.05 * area
+
+
+def test_a_step_below_the_clocks_resolution_is_taken(tmp_path):
+    # doStep(0, 5e-324) failed: the implicit step's 1/h overflowed; an Euler step is exact there
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    path = os.path.join(os.path.dirname(__file__), "..", "pvard_cosim", "fmus", "CompliantSDS.fmu")
+    description = read_model_description(path)
+    fmu = FMU2Slave(guid=description.guid, unzipDirectory=extract(path, str(tmp_path)), instanceName="tiny",
+                    modelIdentifier=description.coSimulation.modelIdentifier)
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    fmu.doStep(0.0, 5e-324)  # fmpy raises on fmi2Error
+    fmu.doStep(5e-324, 1e-3)
+    fmu.terminate()
+    fmu.freeInstance()

@@ -1,5 +1,7 @@
-"""What another tool meets first: Model Exchange with the importer's own defaults, binaries that
-load on old Linux hosts, a model structure with the real initial dependencies."""
+"""Tests of the committed FMUs as another tool meets them first: ME defaults, old hosts, structure."""
+
+# What another tool meets first: Model Exchange with the importer's own defaults, binaries that
+# load on old Linux hosts, a model structure with the real initial dependencies.
 
 import re
 import shutil

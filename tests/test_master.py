@@ -1,6 +1,10 @@
-"""Co-simulation masters: the coupling derived from the model, consistent start, convergence to
-the reference, divergence reported, SSP export run by libcosim."""
+"""Tests of pvard_cosim.master, the co-simulation masters: the coupling, the start, accuracy, refusals, SSP export."""
 
+# The coupling derived from the model, consistent start, convergence to the reference, divergence
+# reported, SSP export run by libcosim; the extreme physics of a run: the default step follows the
+# excitation, a rock that tears the tool apart, the energy balance of a tiny amplitude.
+
+import dataclasses
 import warnings
 import zipfile
 
@@ -9,9 +13,9 @@ import pytest
 from fmpy import simulate_fmu
 
 from fmu_helpers import fmu_path
-from pvard_cosim import cosimulate, reference
+from pvard_cosim import cosimulate, reference, sweep, validation
 from pvard_cosim.support.archives import check_members
-from pvard_cosim.master import Diverged, export_ssp, master_class, plan
+from pvard_cosim.master import Diverged, export_ssp, master_class, plan, simulate_system_fmu
 from pvard_cosim.master.instances import FMUError
 from pvard_cosim.validation import CASES, amplitude
 
@@ -66,7 +70,13 @@ def test_fixed_step_masters_converge_at_first_order(master, compliant_reference)
     assert 0.8 <= order <= 1.3
 
 
-@pytest.mark.parametrize("case", CASES, ids=lambda case: case.name)
+# the validation cases that co-simulate and integrate the reference for seconds at lift-off or a flat stack
+SLOW_CASES = ("flat stack", "lift-off (Figure 33)", "lift-off (Figure 34)", "bistable, lower orbit",
+              "bistable, upper orbit")
+
+
+@pytest.mark.parametrize("case", [pytest.param(case, marks=pytest.mark.slow) if case.name in SLOW_CASES else case
+                                  for case in CASES], ids=lambda case: case.name)
 def test_the_default_master_meets_the_validation_target_of_every_case(case):
     # the default path is the product: no master, no step, no tolerance given
     parameters = case.run_parameters()  # the case's, on its periodic orbit where it starts on one
@@ -115,7 +125,7 @@ def test_a_coupling_that_creates_energy_no_source_explains_is_refused():
 @pytest.mark.parametrize("parameters, within", [
     ({}, 0.01),                                                                            # was 6.7 % off
     ({"I": 20, "J": 1, "plates": 0, "zeta": 0.15, "amplitude": 0.5e-3, "rpm": 296.0}, 0.01),  # was 16 % off
-    (FLAT, 0.02),                                                                          # was refused
+    pytest.param(FLAT, 0.02, marks=pytest.mark.slow),                                      # was refused
 ], ids=["defaults", "near lift-off", "flat stack"])
 def test_gauss_seidel_holds_what_is_known_at_its_new_value(parameters, within):
     # each FMU after the first takes its already-stepped sources' outputs at t + h, held over the
@@ -224,3 +234,77 @@ def test_a_run_ends_at_the_first_check_its_until_accepts():
     assert run["time"].iloc[-1] == pytest.approx(0.06)  # checks at 0.02, 0.04, 0.06 s
     with pytest.raises(ValueError, match="every = None must be a finite time > 0 s"):
         cosimulate("CompliantSDS", stop_time=1.0, until=lambda frame: True)
+
+
+def test_a_component_parameter_follows_the_system_parameters_it_is_bound_to():
+    # the p-VARD carries the top drive's weight (chapter 4.2.1: the mechanism, and each plate)
+    from pvard_cosim.physics.rig import WOB_INTERCEPT, WOB_PER_PLATE
+
+    weight = {plates: plan("CompliantSDS", {"plates": plates}).parameters["pvard"]["static_load"] for plates in (0, 2)}
+    assert weight[0] == pytest.approx(WOB_INTERCEPT) and weight[2] - weight[0] == pytest.approx(2 * WOB_PER_PLATE)
+    offset = plan("CompliantSDS", {"top.s_start": 1e-3, "drill.lower.s_start": 3e-3}).parameters["pvard"]["s_rel_offset"]
+    assert offset == pytest.approx(2e-3)
+
+
+# --- extreme physics: the default path gives the right answer or refuses -----------------
+
+FAST = {"rpm": 20000.0, "lobes": 12, "plates": 0}  # a lobe passes every 0.25 ms
+
+
+def swing(frame, since):
+    return float(np.ptp(frame.loc[frame["time"] > since, "x_top"]))
+
+
+def test_the_default_step_follows_the_excitation_and_matches_the_system_fmu():
+    # at the master's 1 ms the bit's motion was sampled 4 times per lobe and aliased: x_top
+    # swung by 0.24 m; at 100 samples per period the coupling is within the validation's 1 %
+    cosim = cosimulate("CompliantSDS", stop_time=0.3, parameters=FAST)
+    floor = simulate_system_fmu("CompliantSDS", stop_time=0.3, parameters=FAST)
+    assert cosim.attrs["master"]["step"] <= 0.25e-3 / 100 and floor.attrs["master"]["step"] <= 0.25e-3 / 100
+    assert swing(cosim, 0.2) == pytest.approx(swing(floor, 0.2), rel=0.01)
+
+
+def test_a_step_too_coarse_for_the_excitation_is_refused_and_a_coarse_one_warned():
+    with pytest.raises(ValueError, match=r"step = 0.001 s gives 0.25 samples per period of the rock's excitation "
+                                         r"\(0.00025 s: 60 / rpm / lobes\); at least 10"):
+        cosimulate("CompliantSDS", stop_time=0.01, parameters=FAST, step=1e-3)
+    with pytest.raises(ValueError, match=r"output_interval = 0.001 s gives 0.25 samples"):
+        simulate_system_fmu("CompliantSDS", stop_time=0.01, parameters=FAST, output_interval=1e-3)
+    with pytest.warns(UserWarning, match=r"step = 1e-05 s gives 25 samples per period"):
+        cosimulate("CompliantSDS", stop_time=0.01, parameters=FAST, step=1e-5)
+
+
+def test_a_rock_that_tears_the_tool_apart_is_said_to_be_beyond_the_model():
+    # a 1 m rock amplitude under a 26 mm stack: the top mass is thrown metres up; the numbers are
+    # computed (the reference too: 1 s in about 9 s) but are not physics, and every run says so
+    beyond = r"CompliantSDS: the stack compression ranges over \[-\d.*separated by more than the tool's travel"
+    giant = {"amplitude": 1.0}
+    for run in (lambda: cosimulate("CompliantSDS", stop_time=1.0, parameters=giant),
+                lambda: simulate_system_fmu("CompliantSDS", stop_time=1.0, parameters=giant, as_frame=False),
+                lambda: reference.solve("CompliantSDS", stop_time=0.5, parameters=giant)):
+        with pytest.warns(UserWarning, match=beyond):
+            run()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        cosimulate("CompliantSDS", stop_time=1.0, parameters={"amplitude": 1e-3})  # within the tool: silent
+
+
+def test_validation_marks_an_inaccurate_run_and_records_a_refused_step():
+    case = dataclasses.replace(validation.CASES[0], stop_time=1.5)  # defaults: 200 rpm, one lobe, 0.3 s
+    table = validation.run_case(case, steps=(0.02, 2.0), masters=("jacobi",), progress=lambda line: None)
+    coarse, refused = (row for _, row in table.iterrows())
+    assert coarse["amplitude_error"] > validation.ACCURATE  # 15 samples per period: Jacobi is far off
+    assert validation.verdict(coarse).startswith("ran, amplitude off by")
+    assert validation.verdict(refused) == "refused: step = 2 s is longer than the run, stop_time = 1.5 s"
+
+
+def test_the_explicit_masters_options_are_refused_where_they_do_nothing():
+    with pytest.raises(ValueError, match=r"extrapolation = 'derivative' is the explicit masters'"):
+        cosimulate("CompliantSDS", stop_time=0.01, extrapolation="derivative")
+
+
+def test_a_tiny_rock_amplitude_is_not_flagged_for_rounding_in_the_energy_balance():
+    # at 1e-12 m the residual per revolution is rounding (below the master's 1e-9 J noise floor);
+    # the row had been flagged untrusted by a share of it
+    row = sweep.simulate_point("CompliantSDS", {"rpm": 200.0, "amplitude": 1e-12})
+    assert row["converged"] and row["error"] == "" and row["energy_error"] == 0.0

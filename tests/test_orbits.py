@@ -1,7 +1,9 @@
-"""Periodic orbits by shooting and their branches by continuation: fixed points of the
-one-revolution map, Floquet multipliers against the linear theory, the folds of Figure 34's
-largest curve located independently (a rig stepped in speed) and reproduced by the reference
-ODE, refusals."""
+"""Tests of pvard_cosim.orbits: periodic orbits by shooting, their branches by continuation, refusals."""
+
+# Periodic orbits by shooting and their branches by continuation: fixed points of the
+# one-revolution map, Floquet multipliers against the linear theory, the folds of Figure 34's
+# largest curve located independently (a rig stepped in speed) and reproduced by the reference
+# ODE, refusals.
 
 import math
 
@@ -55,6 +57,7 @@ def test_below_its_kinks_the_tools_multiplier_is_the_linearisations():
     assert orbit.multiplier == pytest.approx(math.exp(-tool["zeta"] * tool["omega"] * 60.0 / rpm), rel=0.01)
 
 
+@pytest.mark.slow
 def test_figure_34s_largest_curve_folds_into_two_stable_orbits(figure34):
     folds = figure34.attrs["folds"]
     assert list(folds["kind"]) == ["fold", "fold"]
@@ -69,6 +72,7 @@ def test_figure_34s_largest_curve_folds_into_two_stable_orbits(figure34):
     assert upper["lift_off"].any() and (~upper["lift_off"]).any()
 
 
+@pytest.mark.slow
 def test_a_rig_stepped_in_speed_jumps_where_the_continuation_puts_the_folds(figure34):
     # independent of the continuation: each orbit run on from its neighbour's, 2 rpm apart
     down, up = sorted(figure34.attrs["folds"]["rpm"])
@@ -95,6 +99,7 @@ def test_a_rig_stepped_in_speed_jumps_where_the_continuation_puts_the_folds(figu
     assert up_path["jump"].sum() == 1 and down_path["jump"].sum() == 1
 
 
+@pytest.mark.slow
 def test_the_reference_ode_holds_both_orbits_with_the_fmus_amplitudes_and_stability(figure34):
     # the independent model: Newton on the reference's own revolution map, from the FMU's orbit
     rpm = float(np.mean(sorted(figure34.attrs["folds"]["rpm"])))
@@ -108,6 +113,7 @@ def test_the_reference_ode_holds_both_orbits_with_the_fmus_amplitudes_and_stabil
         assert checked.stable and checked.multiplier == pytest.approx(orbit.multiplier, abs=1e-2)
 
 
+@pytest.mark.slow
 def test_the_co_simulation_started_on_the_upper_orbit_stays_there(figure34):
     # the component FMUs, coupled by the default master: the other engine keeps the orbit too
     rpm = float(np.mean(sorted(figure34.attrs["folds"]["rpm"])))

@@ -1,6 +1,7 @@
-"""Physics of the disc-spring library: every expected number is derived in the test."""
+"""Tests of pvard_cosim.physics, the disc-spring library: every expected number is derived in the test."""
 
 import math
+from math import inf as INF, nan as NAN
 
 import numpy as np
 import pytest
@@ -9,6 +10,7 @@ from pvard_cosim.physics import (
     INCH, MM, DiscSpring, DrillString, FrictionGeometry, SpringStack, formation_stiffness, lab_damping,
     spring, top_mass, weight_on_bit, zhong_rubber,
 )
+from pvard_cosim.physics.fatigue import preload_ok
 from pvard_cosim.physics.friction import ENERGY, STUDY as STUDY_LAW
 from pvard_cosim.physics.units import G
 
@@ -298,3 +300,46 @@ GOOD = dict(outer_diameter=40e-3, inner_diameter=20e-3, thickness=1e-3, height=2
 def test_bad_input_is_refused_with_name_value_and_range(make, message):
     with pytest.raises(ValueError, match=message):
         make()
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: DiscSpring(INF, 0.02, 0.001, 0.002), r"outer_diameter = inf is outside the allowed range \(0, inf\)"),
+    (lambda: DiscSpring(0.04, 0.02, 0.001, 0.002, E=INF), r"E = inf is outside"),
+    (lambda: DiscSpring(0.04, 0.02, 0.001, INF), r"height = inf is outside"),
+    (lambda: SpringStack(spring("SDS"), NAN, 1), r"series \(I\) = nan must be a whole number >= 1"),
+    (lambda: SpringStack(spring("SDS"), 20, 1, solid_stiffness=INF), r"solid_stiffness = inf is outside"),
+    (lambda: SpringStack("9712K86", 20, 1), r"disc = '9712K86' must be a DiscSpring \(the catalogue's: spring"),
+    (lambda: SpringStack(spring("SDS"), 20, 1).load(NAN), r"deflection = nan must be finite"),
+    (lambda: DrillString(**{**DrillString.sds().__dict__, "length": INF}), r"length = inf is outside"),
+], ids=["diameter", "E", "height", "I-nan", "solid", "name", "load-nan", "string"])
+def test_physics_constructors_refuse_non_finite_values_by_name(make, message):
+    with pytest.raises(ValueError, match=message):
+        make()
+
+
+# --- a disc asked beyond its law ----------------------------------------------------------------
+
+DISC = spring("9712K86")
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: DISC.load(3 * DISC.free_height), r"deflection = 0.00365\d* m is beyond flat \(h = 0.00121\d* m\)"),
+    (lambda: DISC.load(math.nan), r"deflection = nan must be a finite number"),
+    (lambda: DISC.stiffness(math.nan), r"deflection = nan must be a finite number"),
+    (lambda: DISC.load(np.array([0.0, 2 * DISC.free_height])), r"is beyond flat"),
+    (lambda: preload_ok(DISC, math.nan), r"static_deflection = nan must be a deflection in \[0, 0.00121\d*\] m"),
+    (lambda: preload_ok(DISC, -1.0), r"static_deflection = -1.0 must be a deflection"),
+], ids=["3 h0", "load nan", "stiffness nan", "array beyond flat", "preload nan", "preload negative"])
+def test_a_disc_is_asked_only_where_its_law_holds(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()
+
+
+def test_a_disc_up_to_flat_is_eq_i_and_unpressed_carries_nothing():
+    assert DISC.load(DISC.free_height) == pytest.approx(DISC.flat_load, rel=1e-12)
+    assert DISC.load(-1e-4) == 0.0
+
+
+def test_a_disc_whose_load_is_beyond_floating_point_is_refused_by_name():
+    with pytest.raises(ValueError, match=r"disc 1e\+297 x 1 x 0.1 m \(H = 0.2 m\): its load \(eq. i\) is beyond floating"):
+        DiscSpring(outer_diameter=1e297, inner_diameter=1.0, thickness=0.1, height=0.2)

@@ -1,5 +1,7 @@
-"""The README's test command is the one CI runs; the README and the docs pages link only to committed
-files and existing headings; the API page has the code's signatures."""
+"""Tests of the README and docs pages: CI's test command, links and anchors, the API's signatures."""
+
+# The README's test command is the one CI runs; the README and the docs pages link only to committed
+# files and existing headings; the API page has the code's signatures.
 
 import re
 import subprocess

@@ -1,4 +1,6 @@
-"""The independent reference ODE: physics at rest, agreement with the FMUs, refusals."""
+"""Tests of pvard_cosim.reference, the independent reference ODE: physics at rest, agreement with the FMUs, refusals."""
+
+import math
 
 import numpy as np
 import pytest
@@ -30,15 +32,6 @@ def test_the_system_fmus_reproduce_the_independent_reference(system):
                        output=["x_top", "F_bit"])
     for output, tolerance in (("x_top", 1e-6), ("F_bit", 1e-4)):
         assert np.max(np.abs(ref[output].to_numpy() - fmu[output])) <= tolerance * np.ptp(fmu[output]), output
-
-
-def test_defaults_are_the_fmus_defaults():
-    from fmpy import read_model_description
-
-    for system, defaults in reference.DEFAULTS.items():
-        starts = {v.name: float(v.start) for v in read_model_description(str(fmu_path(system))).modelVariables
-                  if v.causality == "parameter" and v.start is not None}
-        assert {name: starts[name] for name in defaults} == pytest.approx(defaults), system
 
 
 @pytest.mark.parametrize("parameters, message", [
@@ -104,3 +97,9 @@ def test_friction_leaves_the_tool_mode_in_the_linearisation():
     # modes with friction are those of the stick-free (frictionless) stack
     frictionless, rubbing = (modes("CompliantSDS", {"mu_e": mu, "mu_s": mu}).iloc[0] for mu in (0.0, 0.3))
     assert rubbing["rpm"] == pytest.approx(frictionless["rpm"]) and rubbing["zeta"] == pytest.approx(frictionless["zeta"])
+
+
+@pytest.mark.parametrize("rtol", [math.nan, 0, -1, "1e-9", 1.0, 1e-20])
+def test_the_reference_tolerance_must_keep_it_a_reference(rtol):
+    with pytest.raises(ValueError, match=r"rtol = .* must be a number in \[1e-13, 1e-06\]"):
+        reference.solve("CompliantSDS", stop_time=0.01, rtol=rtol)

@@ -1,8 +1,10 @@
-"""The generated C of the real FMUs, and the masters' stepping loop, under AddressSanitizer and
-UndefinedBehaviorSanitizer: every system simulated as Co-Simulation and Model Exchange, through
-the flat stack and a refused parameter; every master through rollback, a refusal and a blow-up;
-any sanitizer report fails the run. (The runtime alone is also run under valgrind with a C
-importer in test_runtime.py.)"""
+"""Tests of the generated C and the masters' stepping loop under AddressSanitizer and UBSan."""
+
+# The generated C of the real FMUs, and the masters' stepping loop, under AddressSanitizer and
+# UndefinedBehaviorSanitizer: every system simulated as Co-Simulation and Model Exchange, through
+# the flat stack and a refused parameter; every master through rollback, a refusal and a blow-up;
+# any sanitizer report fails the run. (The runtime alone is also run under valgrind with a C
+# importer in test_fmu_runtime.py.)
 
 import os
 import subprocess
@@ -12,11 +14,13 @@ from pathlib import Path
 
 import pytest
 
+from fmu_helpers import SANITIZE, libasan
 from pvard_cosim.fmu.build import build
 from pvard_cosim.fmu.build import RUNTIME
 from pvard_cosim.models.fmus import ALL
 
-SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g", "-O1"]
+pytestmark = pytest.mark.slow  # the whole file
+
 
 DRIVER = textwrap.dedent("""
     import sys
@@ -29,11 +33,6 @@ DRIVER = textwrap.dedent("""
     except Exception:
         print("refused")
 """)
-
-
-def libasan():
-    found = subprocess.run(["gcc", "-print-file-name=libasan.so"], capture_output=True, text=True).stdout.strip()
-    return found if os.path.isabs(found) and os.path.exists(found) else None
 
 
 # amplitude 2 mm at 200 rpm flattens the SDS stack (the study's flat-stack case)

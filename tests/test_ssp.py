@@ -1,7 +1,9 @@
-"""SSP files we did not write run in our masters: the layouts other tools write (SSP 2.0 as
-OMSimulator v3 writes it, with ssc:Real; every connector declared with units, a parameter set
-in an .ssv with its own unit definitions, implementation="any", no step annotation), FMUs from
-another toolchain (PythonFMU), and the refusals of what the masters cannot run as written."""
+"""Tests of pvard_cosim.master.ssp: SSP files other tools wrote, run in our masters, and their refusals."""
+
+# SSP files we did not write run in our masters: the layouts other tools write (SSP 2.0 as
+# OMSimulator v3 writes it, with ssc:Real; every connector declared with units, a parameter set
+# in an .ssv with its own unit definitions, implementation="any", no step annotation), FMUs from
+# another toolchain (PythonFMU), and the refusals of what the masters cannot run as written.
 
 import shutil
 import zipfile

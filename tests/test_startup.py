@@ -1,6 +1,8 @@
-"""Running needs the FMUs and their coupling descriptions, not the models that built them: a fresh
-process that co-simulates imports no sympy (nor matplotlib, nor pandas where it asks for no
-DataFrame), and gets the same numbers as the process that built the plan."""
+"""Tests of the product's start-up: a fresh process runs from the FMUs without the build's imports."""
+
+# Running needs the FMUs and their coupling descriptions, not the models that built them: a fresh
+# process that co-simulates imports no sympy (nor matplotlib, nor pandas where it asks for no
+# DataFrame), and gets the same numbers as the process that built the plan.
 
 import csv
 import json
@@ -9,11 +11,8 @@ import sys
 import tempfile
 
 import numpy as np
-import pytest
 
 from pvard_cosim import cosimulate
-from pvard_cosim.catalog import FMUS
-from pvard_cosim.master.plan import plan
 
 BUILD_TIME = ("sympy", "networkx", "matplotlib")
 
@@ -50,29 +49,3 @@ def test_the_command_line_simulates_without_sympy_matplotlib_or_pandas(tmp_path)
     frame = cosimulate("CompliantSDS", stop_time=0.05)
     assert rows[0] == list(frame.columns)
     np.testing.assert_array_equal(np.array(rows[1:], dtype=float), frame.to_numpy())
-
-
-def test_checking_parameters_reads_the_declarations_of_the_system_fmu():
-    from fmpy import read_model_description
-
-    from pvard_cosim.parameters import check_value, declared
-
-    variables = {v.name: v for v in read_model_description(str(FMUS / "CompliantSDS.fmu")).modelVariables}
-    for name, spec in declared("CompliantSDS").items():
-        v = variables[name]
-        assert v.causality == "parameter" and spec.integer == (v.type == "Integer"), name
-        assert spec.low == (float(v.min) if v.min is not None else -np.inf), name
-    # a strict lower bound (a mass) is refused at the bound, an inclusive one (zeta) is not
-    with pytest.raises(ValueError, match=r"drill.lower.m = 0 is outside the allowed range \(0, inf\)"):
-        check_value("CompliantSDS", "drill.lower.m", 0.0)
-    assert check_value("CompliantSDS", "zeta", 0.0) == 0.0
-
-
-def test_a_component_parameter_follows_the_system_parameters_it_is_bound_to():
-    # the p-VARD carries the top drive's weight (chapter 4.2.1: the mechanism, and each plate)
-    from pvard_cosim.physics.rig import WOB_INTERCEPT, WOB_PER_PLATE
-
-    weight = {plates: plan("CompliantSDS", {"plates": plates}).parameters["pvard"]["static_load"] for plates in (0, 2)}
-    assert weight[0] == pytest.approx(WOB_INTERCEPT) and weight[2] - weight[0] == pytest.approx(2 * WOB_PER_PLATE)
-    offset = plan("CompliantSDS", {"top.s_start": 1e-3, "drill.lower.s_start": 3e-3}).parameters["pvard"]["s_rel_offset"]
-    assert offset == pytest.approx(2e-3)

@@ -1,8 +1,10 @@
-"""The main job as a quick study (a few points per stage: 0, 300, 600 rpm and the resonances):
-every stage's figures and tables, its report checked as a person sees it, in headless Chromium
-(Debian's ``chromium``, which .ci/run installs): every image loaded and the one the run wrote,
-every link resolves, no console message; a screenshot is kept beside the report. Then the
-stages' resumption and ``--only``."""
+"""Tests of pvard_cosim.study and its report: the main job as a quick study, rendered in Chromium."""
+
+# The main job as a quick study (a few points per stage: 0, 300, 600 rpm and the resonances):
+# every stage's figures and tables, its report checked as a person sees it, in headless Chromium
+# (Debian's ``chromium``, which .ci/run installs): every image loaded and the one the run wrote,
+# every link resolves, no console message; a screenshot is kept beside the report. Then the
+# stages' resumption and ``--only``.
 
 import html
 import json
@@ -40,6 +42,7 @@ def stage_rows(summary):
             re.finditer(r"^\| ([a-z0-9-]+) \| [^|]+ \| ([\d-]+) \| ([a-z ]+) \|$", summary, re.M)}
 
 
+@pytest.mark.slow
 def test_the_study_runs_every_stage_into_one_report(study):
     summary = (study / "summary.md").read_text()
     rows = stage_rows(summary)
@@ -54,6 +57,7 @@ def test_the_study_runs_every_stage_into_one_report(study):
     assert "Not run in this folder" not in summary
 
 
+@pytest.mark.slow
 def test_the_rigid_string_resonates_far_above_the_tool_at_the_same_plates(study):
     rigid = pd.read_csv(study / "rigid_vs_compliant_RigidSDS.csv")
     tool = pd.read_csv(study / "rigid_vs_compliant_CompliantSDS.csv")
@@ -65,6 +69,7 @@ def test_the_rigid_string_resonates_far_above_the_tool_at_the_same_plates(study)
     assert rigid.loc[rigid["x_top_amplitude"].idxmax(), "rpm"] > 10 * tool.loc[tool["x_top_amplitude"].idxmax(), "rpm"]
 
 
+@pytest.mark.slow
 def test_the_readings_stage_tries_both_readings_at_each_plates_and_ranks_them(study):
     frame = pd.read_csv(study / "readings.csv")
     assert set(zip(frame["reading"], frame["plates"])) == {(r, p) for r in ("stack", "string") for p in (0, 4)}
@@ -82,6 +87,21 @@ def test_the_readings_stage_tries_both_readings_at_each_plates_and_ranks_them(st
     assert "Ranked by the claims reproduced" in (study / "summary.md").read_text()
 
 
+def test_the_figures_grids_are_the_examples_at_the_operating_point():
+    # one file per figure: what `pvard-cosim sweep examples/figure<N>.toml` runs is what the study draws
+    from pathlib import Path
+
+    from pvard_cosim.study.figures import FIGURES, GRIDS, configuration
+
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    for number in FIGURES:
+        config = configuration(number)
+        assert (examples / f"figure{number}.toml").is_symlink()  # to the package's grid, not a copy
+        assert (examples / f"figure{number}.toml").read_bytes() == (GRIDS / f"figure{number}.toml").read_bytes()
+        if "plates" not in config["grid"]:  # Figure 36 sweeps the plates itself
+            assert config["base"]["plates"] == PLATES, number
+
+
 @pytest.mark.parametrize("plates", [0, 4])
 def test_the_string_reading_of_eq_xii_is_the_stack_reading_with_the_moving_mass(plates):
     # the stack is ~1800 times softer than the string and the formation: the series stiffness is
@@ -93,6 +113,7 @@ def test_the_string_reading_of_eq_xii_is_the_stack_reading_with_the_moving_mass(
     assert reading_factor("CompliantSDS", values, "stack") == 1.0
 
 
+@pytest.mark.slow
 def test_study_writes_every_figure_and_a_summary(study):
     # each curve's resonance is resolved on the coarse grid: a quarter of its half-power bandwidth
     # apart around its natural frequency
@@ -118,6 +139,7 @@ def test_study_writes_every_figure_and_a_summary(study):
     assert "296" in summary and "## Validation against the reference ODE" in summary
 
 
+@pytest.mark.slow
 def test_the_report_checks_the_studys_claims_and_validates_within_the_stated_error(study):
     summary = (study / "summary.md").read_text()
     claims = summary[summary.index("## Against the study"):]
@@ -132,6 +154,7 @@ def test_the_report_checks_the_studys_claims_and_validates_within_the_stated_err
     assert len(errors) == 3 and max(map(float, errors)) < 1.0
 
 
+@pytest.mark.slow
 def test_the_report_is_one_self_contained_page(study):
     page = (study / "index.html").read_text()
     assert "<script" not in page  # nothing to run, nothing to fetch
@@ -169,6 +192,7 @@ def chromium(*args):
                           capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(CHROMIUM is None and not REQUIRED, reason="chromium is not installed (.ci/run installs it)")
 def test_the_report_renders_in_a_real_browser(study, tmp_path):
     assert CHROMIUM, "PVARD_REQUIRE_BROWSER=1 but no chromium on PATH"
@@ -195,6 +219,7 @@ def test_the_report_renders_in_a_real_browser(study, tmp_path):
     assert shot.returncode == 0 and png_size(study / "screenshot.png") == (1280, 3200), shot.stderr[-2000:]
 
 
+@pytest.mark.slow
 def test_a_stopped_study_resumes_and_only_runs_what_is_asked(study):
     # run last: it rewrites the report. A stage whose part is saved is not run again ...
     assert main(["study", "--out", str(study), "--quick", "--only", "figure34"]) == 0

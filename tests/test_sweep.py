@@ -1,11 +1,13 @@
-"""Sweeps: refusal before work, a real Dask LocalCluster, interrupt and resume, the physics
-trends of the study, and co-simulated against reference sweeps."""
+"""Tests of pvard_cosim.sweep: grids and points refused before work, the study's trends, rows that fail."""
 
+# Sweeps: grids and points refused before any work, the physics trends of the study, co-simulated
+# against reference sweeps, rows that fail or are flagged, bistable rows. (Stores: test_sweep_store.py;
+# the pool and Dask: test_execution.py.)
+
+import math
 import os
-import signal
-import subprocess
-import sys
 import time
+from math import inf as INF
 from pathlib import Path
 
 import numpy as np
@@ -18,11 +20,7 @@ from pvard_cosim.modes import modes
 from pvard_cosim.physics import spring
 from pvard_cosim.sweep.config import load
 from pvard_cosim.travel import strokes_of
-from pvard_cosim.analysis.steady_state import SETTLE, STALL_FROM, persistence, settled_time, stalled
-
-BASE = {"I": 20, "J": 1}
-METRICS = ["x_top_amplitude", "delta_stack_min", "delta_stack_max", "F_bit_min", "F_bit_mean", "F_bit_max",
-           "stroke_used", "energy_dissipated_per_cycle", "energy_error", "settled_time"]
+from pvard_cosim.analysis.steady_state import SETTLE
 
 
 @pytest.mark.parametrize("grid, message", [
@@ -38,40 +36,56 @@ def test_a_bad_grid_is_refused_before_any_work(grid, message, tmp_path):
     assert not store.exists()
 
 
-def test_a_sweep_on_a_dask_local_cluster(tmp_path):
-    table = sweep.run("CompliantSDS", {"rpm": [150.0, 300.0]}, base=BASE, scheduler="local", progress=False)
-    assert list(table["rpm"]) == [150.0, 300.0]
-    assert table["converged"].all()
-    assert set(METRICS) <= set(table.columns)
-    # in steady state the rock's work per revolution is what the damping takes: positive
-    assert (table["energy_dissipated_per_cycle"] > 0).all()
+def test_a_bad_grid_value_is_refused_before_any_point_runs_or_the_store_is_made(tmp_path):
+    store = tmp_path / "results.csv"
+    started = time.perf_counter()
+    with pytest.raises(ValueError, match=r"point 2 of 2 \(amplitude = inf, rpm = 0.0\): amplitude = inf is outside"):
+        sweep.run("CompliantSDS", {"amplitude": [5e-4, INF], "rpm": [0.0]}, store=store, progress=False)
+    assert not store.exists() and time.perf_counter() - started < 30  # refused, not run: seconds, not minutes
 
 
-def test_an_interrupted_sweep_resumes_to_the_uninterrupted_result(tmp_path):
-    # lightly damped points near the resonance take longest: killed after the first row is stored
-    grid = {"zeta": [0.05], "rpm": [150.0, 180.0, 200.0, 205.0, 210.0, 215.0, 220.0, 230.0, 250.0, 300.0]}
-    store = tmp_path / "sweep.csv"
-    script = (f"from pvard_cosim import sweep; sweep.run('CompliantSDS', {grid!r}, store={str(store)!r}, "
-              "progress=False)")
-    # run where the installed package, not a source checkout's, is imported
-    process = subprocess.Popen([sys.executable, "-c", script], cwd=tmp_path)
-    deadline = time.time() + 300
-    while time.time() < deadline and (not store.exists() or store.read_text().count("\n") < 2):
-        time.sleep(0.01)
-    process.send_signal(signal.SIGKILL)
-    process.wait()
-    done = pd.read_csv(store)
-    assert 1 <= len(done) < len(grid["rpm"])  # killed part-way
-    resumed = sweep.run("CompliantSDS", grid, store=store, progress=False)
-    fresh = sweep.run("CompliantSDS", grid, progress=False)
-    assert len(pd.read_csv(store)) == len(grid["rpm"])  # only the missing points were added
-    pd.testing.assert_frame_equal(resumed[["rpm"] + METRICS], fresh[["rpm"] + METRICS], rtol=1e-12)
+def test_a_large_grid_is_checked_quickly_and_a_huge_one_refused():
+    grid = {"rpm": np.linspace(1, 600, 1000).tolist(), "zeta": np.linspace(0.01, 1, 100).tolist()}
+    assert len(sweep.points_of("CompliantSDS", grid)) == 100_000  # the physics once per setting of I, J, plates
+    with pytest.raises(ValueError, match=r"the grid has 2e\+06 points; at most 1e\+06"):
+        sweep.points_of("CompliantSDS", {"rpm": list(range(2000)), "zeta": list(range(1000))})
+    assert "100000 points, 100000 to run, about" in sweep.estimate(100_000, 100_000, "cosimulation", None)
+
+
+@pytest.mark.parametrize("grid, message", [
+    ({"rpm": [200.0, 200.0]}, r"grid\['rpm'\] lists 200 more than once"),
+    ({"I": [20, 20.0]}, r"grid\['I'\] lists 20 more than once"),
+    ({"rpm": range(10**12)}, r"grid\['rpm'\] has more than 1e\+06 values"),
+    ({"rpm": (float(r) for r in range(10**12))}, r"grid\['rpm'\] has more than 1e\+06 values"),
+    ({"rpm": [[[[[[[[1.0]]]]]]]]}, r"rpm = \[\[\[\[\[\[\[\.\.\.\]\]\]\]\]\]\] must be a number"),
+], ids=["rpm twice", "I twice", "range 1e12", "generator 1e12", "nested"])
+def test_a_grid_runs_each_point_once_and_is_refused_from_its_length(grid, message):
+    with pytest.raises(ValueError, match=message):
+        sweep.run("CompliantSDS", grid, progress=False)
+
+
+def test_a_grid_of_a_generator_runs_its_points():
+    table = sweep.run("RigidSDS", {"rpm": (r for r in (100.0, 150.0))}, progress=False, bistable=False)
+    assert list(table["rpm"]) == [100.0, 150.0]
+
+
+def test_a_component_parameter_or_a_start_state_the_sweep_would_override_is_refused_up_front():
+    with pytest.raises(ValueError, match=r"drill.formation.c: a sweep starts each point from the linearised reference"):
+        sweep.run("CompliantSDS", {"rpm": [200.0], "drill.formation.c": [1.21e9]}, progress=False)
+    with pytest.raises(ValueError, match=r"top.s_start: the periodic start sets each point's start state"):
+        sweep.run("CompliantSDS", {"rpm": [200.0], "top.s_start": [1e-3]}, progress=False)
+
+
+def test_a_sweep_step_no_point_could_record_is_refused_up_front():
+    with pytest.raises(ValueError, match=r"step = 1e-300 s: a point runs up to 40 s, 4e\+301 rows; at most 1e\+07"):
+        sweep.run("CompliantSDS", {"rpm": [100.0]}, step=1e-300, progress=False)
 
 
 def lowest_mode(**parameters):
     return modes("CompliantSDS", parameters)["rpm"].iloc[0]
 
 
+@pytest.mark.slow
 def test_no_plates_is_the_operating_point_that_matches_both_results_of_the_study():
     # the study: I = 20, J = 1 "can resonate successfully at 300 rpm" and, at zeta = 0.15, its
     # springs go flat "at amplitudes greater than 1.4 mm". With no plates: 296 rpm, and flat at
@@ -114,46 +128,6 @@ def test_co_simulated_and_reference_sweeps_agree():
     np.testing.assert_allclose(cosimulated["F_bit_mean"], reference["F_bit_mean"], rtol=1e-3)
 
 
-MODE = pd.DataFrame({"omega": [20.0], "zeta": [0.02]})  # a lightly damped mode, decay rate 0.4 / s
-
-
-def test_a_decaying_transient_is_waited_out_until_its_remainder_is_below_the_settle_threshold():
-    # a steady response plus a free transient of the mode: settled once what the transient still
-    # has to change (its size at the start of a revolution) is below SETTLE of the amplitude, two
-    # revolutions running: between the moment it is and three revolutions later
-    period, amplitude, transient = 0.3, 1e-3, 3e-4
-    decay, omega = 0.02 * 20.0, 20.0 * np.sqrt(1 - 0.02**2)
-    t = np.arange(0.0, 40.0 + 1e-9, period / 100)
-    x = amplitude * np.sin(2 * np.pi * t / period) + transient * np.exp(-decay * t) * np.sin(omega * t)
-    settled = settled_time(pd.DataFrame({"time": t, "x_top": x}), period, persistence(MODE, period))
-    gone = np.log(transient / (SETTLE * amplitude)) / decay  # when the transient is down to SETTLE
-    assert gone <= settled <= gone + 3 * period
-    steady = pd.DataFrame({"time": t, "x_top": amplitude * np.sin(2 * np.pi * t / period)})
-    assert settled_time(steady, period, persistence(MODE, period)) == pytest.approx(3 * period)
-
-
-def test_a_run_that_cannot_settle_in_time_is_stopped_as_unsettled_and_one_that_can_runs_on():
-    period, amplitude, longest = 0.3, 1e-3, 40.0
-    t = np.arange(0.0, longest + 1e-9, period / 100)
-    steady = amplitude * np.sin(2 * np.pi * t / period)
-    persist = persistence(MODE, period)
-
-    def verdicts(x, until):  # stalled() at each check (every revolution) up to ``until``
-        return [stalled({"time": t[:n], "x_top": x[:n]}, period, persist, longest)
-                for n in range(100, len(t), 100) if t[n - 1] <= until]
-
-    # the mode's transient (0.4 / s) settles well within the run: never stopped
-    decaying = steady + 3e-4 * np.exp(-0.4 * t) * np.sin(20.0 * t)
-    settled = settled_time({"time": t, "x_top": decaying}, period, persist)
-    assert settled < longest and not any(verdicts(decaying, settled))
-    # a response that beats at 5 % for ever (a locked or chaotic one), or whose transient decays
-    # at 0.05 / s (it would need 2.5 times the run): stopped when judged, and not before
-    for never in (steady + 5e-5 * np.sin(21.0 * t), steady + 3e-4 * np.exp(-0.05 * t) * np.sin(20.0 * t)):
-        judged = verdicts(never, longest)
-        first = judged.index(True)
-        assert (first + 1) * period == pytest.approx(STALL_FROM * longest, abs=period)
-
-
 def test_a_group_answered_by_a_row_runs_no_more_of_its_points(tmp_path, monkeypatch):
     # one worker, so the order is the stream's: each group's first row answers it, the rest of
     # the group is not run; stored rows answer their groups in a rerun, which then runs nothing
@@ -168,23 +142,6 @@ def test_a_group_answered_by_a_row_runs_no_more_of_its_points(tmp_path, monkeypa
     never = sweep.run_points("CompliantSDS", points, progress=False, bistable=False,
                              enough=(lambda p: p["zeta"], lambda row: False))
     assert len(never) == len(points)
-
-
-def _dies_at_two(x):
-    if x == 2:
-        os._exit(3)  # the worker process itself dies
-    time.sleep(0.1)
-    return x
-
-
-def test_a_worker_that_dies_in_a_stream_leaves_every_call_answered():
-    # the pool takes no call after a death: each later one is answered with it, none is lost,
-    # and the stream does not raise (the sweep then says which points were not run)
-    calls = iter([(x,) for x in range(6)])
-    with sweep.Workers(None) as workers:
-        answered = dict(workers.stream(_dies_at_two, lambda: next(calls, None)))
-    assert sorted(answered) == [(x,) for x in range(6)]
-    assert isinstance(answered[(2,)], BaseException) and isinstance(answered[(5,)], BaseException)
 
 
 def test_a_periodic_start_reaches_the_steady_state_of_a_long_run_from_rest_sooner():
@@ -234,6 +191,25 @@ def test_an_fmi_error_becomes_a_failed_row(monkeypatch):
     assert "fmi2DoStep" in row["error"] and not row["converged"] and np.isnan(row["x_top_amplitude"])
 
 
+def test_a_point_that_fails_while_running_becomes_an_error_row(monkeypatch):
+    def singular(system, point):
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    monkeypatch.setattr(sweep.point, "modes", singular)
+    row = sweep.simulate_point("CompliantSDS", {"rpm": 200.0})
+    assert row["error"] == "LinAlgError: Singular matrix" and math.isnan(row["x_top_amplitude"])
+    assert not row["converged"]
+
+
+@pytest.mark.slow
+def test_a_fast_excitation_point_settles_within_the_row_budget():
+    # 20000 rpm x 8 lobes at 100 samples a lobe: 40 s would be 1.07e7 rows, over the budget; the
+    # run is capped at the budget (37 s), and the settle rule is checked every 0.1 s, not every
+    # 0.375 ms revolution (each check reads the whole run: 270 s for this point before)
+    row = sweep.simulate_point("CompliantSDS", {"rpm": 20000.0, "lobes": 8})
+    assert row["error"] == "" and row["converged"] and 0 < row["x_top_amplitude"] < 1e-6
+
+
 def test_a_point_that_fails_is_kept_with_its_error_and_the_sweep_goes_on(tmp_path):
     # Jacobi at 1 ms diverges on the rigid system (validation.md); the default master does not
     table = sweep.run("RigidSDS", {"rpm": [3000.0]}, master="jacobi", step=1e-3, store=tmp_path / "rigid.csv",
@@ -263,22 +239,10 @@ def test_the_lds_stack_goes_flat_at_its_own_stroke_and_is_limited_by_the_tools_3
     assert (flat_at > travel) == (number == 1)
 
 
-def test_a_parquet_store_resumes_only_the_missing_points(tmp_path):
-    grid = {"rpm": [150.0, 300.0]}
-    store = tmp_path / "sweep.parquet"
-    first = sweep.run("CompliantSDS", grid, store=store, progress=False)
-    parts = sorted(store.glob("*.parquet"))
-    assert len(parts) == 2
-    parts[1].unlink()  # as if the run had been killed before the second point
-    kept = parts[0].stat().st_mtime_ns
-    resumed = sweep.run("CompliantSDS", grid, store=store, progress=False)
-    assert parts[0].stat().st_mtime_ns == kept and len(list(store.glob("*.parquet"))) == 2
-    pd.testing.assert_frame_equal(resumed[["rpm"] + METRICS], first[["rpm"] + METRICS], rtol=1e-12)
-
-
 FIGURE_33_LIGHTEST = {"I": 20, "J": 1, "plates": 0, "zeta": 0.05, "amplitude": 0.5e-3}
 
 
+@pytest.mark.slow
 def test_a_sweep_row_inside_a_folded_band_says_another_stable_orbit_coexists(tmp_path, monkeypatch):
     # Figure 33's lightest curve folds between ~256 and ~283 rpm (tests/test_orbits.py finds the
     # same kind of band on Figure 34): a run from the linearised start lands on the lower orbit.

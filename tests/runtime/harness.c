@@ -1,4 +1,4 @@
-/* A minimal importer of the fixture FMU's binary, run under valgrind by tests/test_runtime.py
+/* A minimal importer of the fixture FMU's binary, run under valgrind by tests/test_fmu_runtime.py
  * (Python itself is not valgrind-clean). It loads the shared library with dlopen (a test
  * tool, POSIX only) and simulates the fixture once as Co-Simulation and once as Model
  * Exchange, with FMU states, derivatives and a refused call on the way. Exit code 0 when

@@ -1,5 +1,5 @@
 /* Checks of the RODAS4 integrator on problems with exact solutions; prints "key value" lines
- * that tests/test_runtime.py evaluates.
+ * that tests/test_rodas4.py evaluates.
  *   order: global error at t = 1 of fixed steps h = 1/N (order 4: falls 16x per halving)
  *   stiff: Prothero-Robinson problems, eigenvalues -1e5 .. -1e9, over 1000 calls of 1e-3
  *   kink:  a kink of f at t = 1 and a crossing of y at t = 1 - sqrt(1/2), one call */

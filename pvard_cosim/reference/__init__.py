@@ -8,7 +8,7 @@ import numpy as np
 from ..errors import Interrupted
 from ..parameters import check_run, check_time, check_values
 from ..travel import warn_outside
-from ..lumped import DEFAULTS, make
+from ..lumped import make
 
 RTOL = 1e-9
 # rtol allowed: tighter than 1e-13 is below Radau's floor (scipy raises it to 100 machine
@@ -140,4 +140,4 @@ def _check(system, result):
         raise RuntimeError(f"{system}: the reference integration failed at t = {result.t[-1]:g}: {result.message}")
 
 
-__all__ = ["solve", "DEFAULTS"]
+__all__ = ["solve", "revolution"]

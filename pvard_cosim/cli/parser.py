@@ -4,7 +4,7 @@ only by the verb that needs them)."""
 
 import argparse
 
-from .. import spring_curves
+from .. import __version__, spring_curves
 from ..catalog import FMUS, systems
 from ..physics.friction import ENERGY, STUDY
 from ..physics.units import LENGTH_UNITS
@@ -87,6 +87,7 @@ class Parser(argparse.ArgumentParser):
 
 def build_parser():
     parser = Parser(prog="pvard-cosim", description="The pvard-cosim command: one verb per job, mirroring the Python API.")
+    parser.add_argument("--version", action="version", version=f"pvard-cosim {__version__}")
     verbs = parser.add_subparsers(dest="verb", required=True)
 
     curve = verbs.add_parser("spring-curve", help="load-deflection curves of a disc-spring stack (CSV + PNG)")
@@ -129,7 +130,8 @@ def build_parser():
     simulate.add_argument("--replace", type=_replacement, action="append", metavar="COMPONENT=FMU[:OURS=THEIRS,...]",
                           help="your FMU in place of a component (e.g. rock=my_rock.fmu:flange.v=v_out,flange.f=f_in)")
     simulate.add_argument("--reference", action="store_true", help="solve the reference ODE instead")
-    simulate.add_argument("--out", default="simulation.csv")
+    simulate.add_argument("--out", default="simulation.csv", help="the CSV file to write (default simulation.csv; "
+                          "--plot draws beside it)")
     simulate.add_argument("--plot", action="store_true", help="also a PNG beside the CSV")
 
     validate = verbs.add_parser("validate", help="every system x master x step against the reference ODE")
@@ -162,7 +164,7 @@ def build_parser():
     operating.add_argument("--master", choices=list(MASTERS), default=DEFAULT)
     operating.add_argument("--step", type=float, help="largest communication step [s] (default: the master's)")
     operating.add_argument("--scheduler")
-    operating.add_argument("--out", default="maps")
+    operating.add_argument("--out", default="maps", help="output folder of the CSV and the figure (default maps)")
 
     from ..engines import ORBITS as ORBIT_ENGINES
 
@@ -172,7 +174,8 @@ def build_parser():
     response.add_argument("--set", type=_assignment, action="append", metavar="NAME=VALUE", help="a parameter")
     response.add_argument("--engine", choices=ORBIT_ENGINES, default="fmu",
                           help="the system FMU (default) or the reference ODE (slow: an independent check)")
-    response.add_argument("--out", default="response")
+    response.add_argument("--out", default="response", help="output folder of the CSVs and the figure (default "
+                          "response)")
 
     advice = verbs.add_parser("advise", help="the tool settings to use on a rig (p-VARD index, over its tolerances)")
     advice.add_argument("system", choices=["CompliantSDS", "CompliantLDS"])

@@ -17,6 +17,8 @@ def command(folder, *argv):
 
 def started(tmp, *argv):
     """The installed command in its own session (a signal to its group reaches its workers, as
-    Ctrl-C's does), with its own temporary folder (what it unpacks, and what it leaves, is seen)."""
+    Ctrl-C's does), with its own temporary folder (what it unpacks, and what it leaves, is seen),
+    and Ctrl-C's default action whatever the test run inherited (as :func:`command`)."""
     return subprocess.Popen([sys.executable, "-m", "pvard_cosim", *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, cwd=tmp, env={**os.environ, "TMPDIR": str(tmp)}, start_new_session=True)
+                            text=True, cwd=tmp, env={**os.environ, "TMPDIR": str(tmp)}, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))

@@ -8,6 +8,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .support.files import write_text
+
 STYLE = """
 body { font: 15px/1.5 system-ui, sans-serif; max-width: 62rem; margin: 2rem auto; padding: 0 1rem; color: #222; }
 h1 { font-size: 1.6rem; } h2 { font-size: 1.25rem; margin-top: 2.2rem; border-bottom: 1px solid #ddd; }
@@ -15,21 +17,26 @@ table { border-collapse: collapse; margin: 0.8rem 0; } th, td { border: 1px soli
 th { background: #f3f3f3; text-align: left; } td { font-variant-numeric: tabular-nums; }
 figure { margin: 1rem 0; } img { max-width: 100%; height: auto; border: 1px solid #eee; }
 figcaption { font-size: 0.9rem; color: #444; } code { background: #f5f5f5; padding: 0 0.2rem; }
-nav a { margin-right: 0.8rem; } .verdict-disputed { color: #a33; } .verdict-reproduced { color: #262; }
+nav a { margin-right: 0.8rem; } .answer { font-size: 1.05rem; border-left: 4px solid #262; padding-left: 0.6rem; } .verdict-disputed { color: #a33; } .verdict-reproduced { color: #262; }
 """
 
 LINK = re.compile(r"\[([^\]]+)\]\(([^)\s]+)\)")
 CODE = re.compile(r"`([^`]+)`")
+STRONG = re.compile(r"\*\*([^*]+)\*\*")
+EMPHASIS = re.compile(r"(?<![*\w])\*([^*\s][^*]*[^*\s])\*(?![*\w])")
 
 
 def inline(text):
-    """Markdown's inline `code` and [label](href) as HTML, everything else escaped."""
+    """Markdown's inline `code`, [label](href), **strong** and *emphasis* as HTML, everything else
+    escaped."""
     parts, last = [], 0
-    for match in re.finditer(f"{CODE.pattern}|{LINK.pattern}", text):
+    for match in re.finditer(f"{CODE.pattern}|{LINK.pattern}|{STRONG.pattern}|{EMPHASIS.pattern}", text):
         parts.append(html.escape(text[last:match.start()]))
-        code, label, href = match.groups()
+        code, label, href, strong, emphasis = match.groups()
         parts.append(f"<code>{html.escape(code)}</code>" if code is not None else
-                     f'<a href="{html.escape(href, quote=True)}">{html.escape(label)}</a>')
+                     f'<a href="{html.escape(href, quote=True)}">{html.escape(label)}</a>' if label is not None else
+                     f"<strong>{html.escape(strong)}</strong>" if strong is not None else
+                     f"<em>{html.escape(emphasis)}</em>")
         last = match.end()
     return "".join(parts) + html.escape(text[last:])
 
@@ -47,6 +54,10 @@ class Report:
     def text(self, text):
         self.blocks.append(("text", text))
 
+    def answer(self, text):
+        """A sentence a reader acts on (a rig's recommendation): the study's report opens with these."""
+        self.blocks.append(("answer", text))
+
     def table(self, header, rows, verdicts=None):
         """``rows`` of cells (strings); ``verdicts``: the column whose words colour the row's cell."""
         self.blocks.append(("table", (list(header), [list(map(str, r)) for r in rows], verdicts)))
@@ -63,7 +74,7 @@ class Report:
         for kind, content in self.blocks:
             if kind == "heading":
                 lines += [f"## {content}", ""]
-            elif kind == "text":
+            elif kind in ("text", "answer"):
                 lines += [content, ""]
             elif kind == "table":
                 header, rows, _ = content
@@ -85,6 +96,8 @@ class Report:
                 body.append(f'<h2 id="{_anchor(content)}">{html.escape(content)}</h2>')
             elif kind == "text":
                 body.append(f"<p>{inline(content)}</p>")
+            elif kind == "answer":
+                body.append(f'<p class="answer">{inline(content)}</p>')
             elif kind == "table":
                 body.append(_table(*content))
             elif kind == "figure":
@@ -103,8 +116,8 @@ class Report:
         """``summary.md`` and ``index.html`` in ``folder``; returns their paths."""
         folder = Path(folder)
         paths = folder / "summary.md", folder / "index.html"
-        paths[0].write_text(self.markdown())
-        paths[1].write_text(self.html(), encoding="utf-8")
+        write_text(paths[0], self.markdown())
+        write_text(paths[1], self.html())
         return paths
 
 

@@ -145,13 +145,40 @@ def test_the_report_checks_the_studys_claims_and_validates_within_the_stated_err
     claims = summary[summary.index("## Against the study"):]
     for claim in ("resonance falls with I", "resonance rises with J", "resonance falls with weight on bit",
                   "damping lowers the resonant peak"):
-        assert re.search(re.escape(claim) + r" \|[^\n]*\| reproduced", claims), claim
+        assert re.search(re.escape(claim) + r"[^|\n]* \|[^\n]*\| reproduced", claims), claim
     # the quick study's amplitudes are 0.5 mm apart: too coarse to tell 1.4 from 1.45 mm
     assert re.search(r"the springs go flat[^\n]*\| (reproduced|disputed): not flat at 1\.4 mm", claims)
     assert re.search(r"stack friction[^\n]*\| disputed", claims)
     errors = re.findall(r"\| 0\.15 \| [\d.]+ \| [\d.]+ \| [\d.]+ \| ([\d.]+)% \|", summary)
     # the sweep's points against the reference: the validation's 1 % accuracy (validation.ACCURATE / 10)
     assert len(errors) == 3 and max(map(float, errors)) < 1.0
+
+
+@pytest.mark.slow
+def test_the_report_opens_with_what_was_simulated_the_settings_to_use_and_the_claims(study):
+    summary = (study / "summary.md").read_text()
+    headings = re.findall(r"^## (.*)$", summary, re.M)
+    assert headings[:3] == ["What was simulated", "The settings to use", "Against the study"]
+    assert headings[-1] == "What was run"  # the run's metadata and stage times close it
+    opening = summary[summary.index("## What was simulated"):summary.index("## The settings to use")]
+    assert "9712K86" in opening and "Small Drilling Simulator" in opening and "Large Drilling Simulator" in opening
+    settings = summary[summary.index("## The settings to use"):summary.index("## Against the study")]
+    assert "**SDS**" in settings and "**LDS**" in settings  # each rig's recommendation, from the advice stage
+    advice = summary[summary.index("## Advice: the tool settings to use"):]
+    assert "**SDS**" not in advice.split("## ")[1]  # said once, at the top
+    claims = summary[summary.index("## Against the study"):summary.index("## Disc-spring curves")]
+    assert re.search(r"does not alter the range of system resonance[^\n]*\| (reproduced|disputed): every amplitude", claims)
+    assert re.search(r"can resonate successfully at 300 rpm[^\n]*\| yes \|", claims)  # what the point was inferred from
+
+
+def test_a_report_renders_strong_emphasis_and_answers_in_both_forms(tmp_path):
+    from pvard_cosim.report import Report, inline
+
+    assert inline("**SDS** *the study*, 2 * 3, a*b") == "<strong>SDS</strong> <em>the study</em>, 2 * 3, a*b"
+    report = Report("r")
+    report.answer("**SDS**: 20 x 1")
+    markdown, page = report.markdown(), report.html()
+    assert "**SDS**: 20 x 1" in markdown and '<p class="answer"><strong>SDS</strong>: 20 x 1</p>' in page
 
 
 @pytest.mark.slow

@@ -29,6 +29,7 @@ class Stage:
     module: str    # the function that runs it, (Context, Report) -> None, adding its blocks: imported when
     function: str  # it runs, so that the command line lists the stages without loading the models
     after: tuple = ()  # the stages whose data it reads
+    revision: int = 1  # raised when what the stage saves changes: a part saved before is redone
 
     def run(self, context, report):
         getattr(importlib.import_module(f"{__name__}.{self.module}"), self.function)(context, report)
@@ -36,17 +37,18 @@ class Stage:
 
 STAGES = (
     Stage("spring-curves", "Disc-spring curves", "figures", "spring_curves_stage"),
-    Stage("figure33", "Figure 33: damping ratio", "figures", "figure33"),
-    Stage("figure34", "Figure 34: excitation amplitude", "figures", "figure34"),
-    Stage("figure35", "Figure 35: spring stacking", "figures", "figure35"),
-    Stage("figure36", "Figure 36: weight on bit", "figures", "figure36"),
-    Stage("rigid", "Rigid against compliant string", "figures", "rigid_vs_compliant"),
+    # revision 2: a peak is the largest stable orbit (a settled run or a followed branch), never an unsettled run
+    Stage("figure33", "Figure 33: damping ratio", "figures", "figure33", revision=2),
+    Stage("figure34", "Figure 34: excitation amplitude", "figures", "figure34", revision=2),
+    Stage("figure35", "Figure 35: spring stacking", "figures", "figure35", revision=2),
+    Stage("figure36", "Figure 36: weight on bit", "figures", "figure36", revision=2),
+    Stage("rigid", "Rigid against compliant string", "figures", "rigid_vs_compliant", revision=2),
     Stage("responses", "Where a curve folds: every stable orbit", "figures", "responses",
           ("figure33", "figure34", "figure35", "figure36")),
     Stage("validation", "Validation against the reference ODE", "figures", "validation"),
     Stage("readings", "The study's open choices: eq. xii x plates", "readings", "readings"),
     Stage("maps", "Operating maps: SDS and LDS", "maps", "maps"),
-    Stage("advice", "Advice: the tool settings to use", "advice", "advice"),
+    Stage("advice", "Advice: the tool settings to use", "advice", "advice", revision=2),  # 2: its verdicts as answers
 )
 NAMES = [stage.name for stage in STAGES]
 RPM_STEP, QUICK_RPM_STEP = 10, 300
@@ -73,7 +75,9 @@ def run(out, rpm_step=RPM_STEP, scheduler=None, only=None, quick=False, command=
     done = {}
     for k, stage in enumerate(STAGES, 1):
         # a stage that reads others' data is redone when more of them are done
-        key = {**settings, "after": [n for n in stage.after if done[n]]} if stage.after else settings
+        key = {**settings, "after": [n for n in stage.after if done[n]]} if stage.after else dict(settings)
+        if stage.revision > 1:
+            key["revision"] = stage.revision
         saved = _load(out, stage, key)
         if stage in chosen and saved is None:
             label = f"stage {k} of {len(STAGES)}: {stage.name}" if progress else False
@@ -87,20 +91,27 @@ def run(out, rpm_step=RPM_STEP, scheduler=None, only=None, quick=False, command=
             _save(out, stage, saved)
         done[stage.name] = saved
     again = " ".join([f"--rpm-step {rpm_step}"] + (["--quick"] if quick else []))
+    rerun = f"pvard-cosim study --out {out} {again} --only"
+    from .claims import claims  # the models and pandas: loaded by the report, not by listing the stages
+    from .opening import settings_to_use, what_was_simulated
+
     report = Report("pvard-cosim study report")
-    _what_was_run(report, out, rpm_step, scheduler, quick, command, done)
+    report.heading("What was simulated")
+    what_was_simulated(report)
+    report.heading("The settings to use")
+    answers = [tuple(b) for part in done.values() if part for b in part["blocks"] if b[0] == "answer"]
+    settings_to_use(report, answers, f"The advice was not run in this folder: `{rerun} advice` runs it.")
+    report.heading("Against the study")
+    claims(Context(out, scheduler, rpm_step, quick, False), report, {n for n, part in done.items() if part})
     for stage in STAGES:
         report.heading(stage.title)
         if done[stage.name] is None:
-            report.text(f"Not run in this folder: `pvard-cosim study --out {out} {again} --only {stage.name}` runs it.")
-        else:
-            report.blocks += [tuple(block) for block in done[stage.name]["blocks"]]
-    from .claims import claims
-
-    report.heading("Against the study")
-    claims(Context(out, scheduler, rpm_step, quick, False), report, {n for n, part in done.items() if part})
+            report.text(f"Not run in this folder: `{rerun} {stage.name}` runs it.")
+        else:  # its recommendations opened the report
+            report.blocks += [tuple(block) for block in done[stage.name]["blocks"] if block[0] != "answer"]
     report.heading("Data")
     report.files(sorted(p.relative_to(out) for p in out.rglob("*.csv")))
+    _what_was_run(report, out, rpm_step, scheduler, quick, command, done)
     return report.write(out)
 
 
@@ -116,9 +127,6 @@ def _what_was_run(report, out, rpm_step, scheduler, quick, command, done):
         ["grids", "quick: a few points per stage, to try the machinery; its numbers are not the study's" if quick
          else f"Figure 33 every {rpm_step} rpm, Figures 34-36 every {2 * rpm_step} rpm, plus the resonances"],
     ])
-    from .operating_point import INFERRED
-
-    report.text(f"Operating point: {INFERRED}")
     report.table(["stage", "what", "time [s]", "computed"], [
         [stage.name, stage.title, f"{done[stage.name]['seconds']:.0f}" if done[stage.name] else "-",
          done[stage.name]["when"] if done[stage.name] else "not run"] for stage in STAGES])

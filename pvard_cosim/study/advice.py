@@ -25,7 +25,7 @@ def advice(context, report):
         said += [f"**{rig.name}** ({rig.title}, {rig.spoken}). {v['text']}" for v in counts["verdicts"]]
         details.append((system, rig, table, names, counts, png, search))
     for text in said:
-        report.text(text)
+        report.answer(text)
     report.text(DEFINITION + ". Each setting is judged over its box: the speed +-3 %, the rubbers' damping and the "
                 "rock's amplitude +-20 %, and the stack's friction mu 0.05-0.15 (not measured for these discs); at "
                 "each of 18 samples of it every stable orbit over the speed interval (docs/advisor.md).")

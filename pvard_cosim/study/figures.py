@@ -83,7 +83,8 @@ def figure(number):
                     f"{master_class(MASTER).default_step * 1e3:g} ms, {SAMPLES} samples per revolution or "
                     "more; around each natural frequency a quarter of its half-power bandwidth apart), each to its "
                     "periodic steady state from the linearised start; where a curve can fold, followed in speed by "
-                    "continuation for every stable orbit.")
+                    "continuation for every stable orbit. A curve's resonance and peak are its largest stable orbit: "
+                    "a settled run or a branch the continuation followed (a run that did not settle is no value).")
         names = [n for n in (config["panels"], config["curves"]) if n]
         report.table([*names, "natural frequency [rpm]", "resonance [rpm]", "peak amplitude [mm]",
                       "stack flat at [rpm]", "lifts off at [rpm]", "two stable orbits between [rpm]", "periodic",
@@ -98,22 +99,23 @@ def curve_rows(table, names):
     """(peak amplitude, cells) per curve of a sweep table, in the order of ``names``' values."""
     from .. import sweep
     from ..modes import modes
+    from ..orbits.response import peak
 
-    folds = {tuple(f["setting"][n] for n in names): sorted(x["rpm"] for x in f["folds"] if x["kind"] == "fold")
-             for f in table.attrs.get("bistable", {}).values()}
+    followed = {tuple(float(f["setting"][n]) for n in names): f for f in table.attrs.get("bistable", {}).values()}
     rows = []
     for values, group in table.groupby(names):
         values = values if isinstance(values, tuple) else (values,)
         first = group.iloc[0]
         setting = {n: first[n] for n in group.columns if n in ("I", "J", "plates", "zeta", "amplitude")}
         natural = float(modes(SYSTEM, setting)["rpm"].iloc[0])
-        peak = group.loc[group["x_top_amplitude"].idxmax()]
-        band = " and ".join(f"{r:.1f}" for r in folds.get(tuple(float(v) for v in values), [])) or "none"
-        rows.append((peak["x_top_amplitude"], [*(f"{v:g}" for v in values), f"{natural:.0f}", f"{peak['rpm']:.1f}",
-                                               f"{peak['x_top_amplitude'] * 1e3:.2f}", _speeds(group, "flat"),
-                                               _speeds(group, "lift_off"), band,
-                                               f"{int(group['converged'].sum())}/{len(group)}",
-                                               str(int(sweep.failed(group).sum()))]))
+        found = followed.get(tuple(float(v) for v in values), {})
+        top = peak(group, found.get("segments", []))  # a settled run or a stable branch: an unsettled run is none
+        folds = sorted(x["rpm"] for x in found.get("folds", []) if x["kind"] == "fold")
+        band = " and ".join(f"{r:.1f}" for r in folds) or "none"
+        rows.append((top[0] if top else math.nan,
+                     [*(f"{v:g}" for v in values), f"{natural:.0f}", f"{top[1]:.1f}" if top else "none settled",
+                      f"{top[0] * 1e3:.2f}" if top else "-", _speeds(group, "flat"), _speeds(group, "lift_off"), band,
+                      f"{int(group['converged'].sum())}/{len(group)}", str(int(sweep.failed(group).sum()))]))
     return rows
 
 
@@ -138,9 +140,12 @@ def rigid_vs_compliant(context, report):
                                  scheduler=context.scheduler, progress=context.progress)
         tables.append(table.assign(system=system))
         mode = modes(system, base).iloc[0]
-        peak = table.loc[table["x_top_amplitude"].idxmax()]
-        rows.append([system, f"{mode['omega']:.0f} rad/s = {mode['rpm']:.0f} rpm", f"{peak['rpm']:.0f}",
-                     f"{peak['x_top_amplitude'] * 1e3:.2f}", f"{peak['F_bit_min'] / 1e3:.3g} to {peak['F_bit_max'] / 1e3:.3g}",
+        settled = table[table["converged"].astype(bool)]  # an unsettled run is no peak
+        top = settled.loc[settled["x_top_amplitude"].idxmax()] if len(settled) else None
+        rows.append([system, f"{mode['omega']:.0f} rad/s = {mode['rpm']:.0f} rpm",
+                     f"{top['rpm']:.0f}" if top is not None else "none settled",
+                     f"{top['x_top_amplitude'] * 1e3:.2f}" if top is not None else "-",
+                     f"{top['F_bit_min'] / 1e3:.3g} to {top['F_bit_max'] / 1e3:.3g}" if top is not None else "-",
                      f"{_at(table, max(speeds)) * 1e3:.3g}"])
     png = plots.sweep_figure(pd.concat(tables, ignore_index=True), context.out / "rigid_vs_compliant.png",
                              f"Rigid vs compliant string ({PLATES} plates, a = 0.5 mm)", "system", system=True)

@@ -19,4 +19,4 @@ def write_whole(path, write):
 
 
 def write_text(path, text):
-    write_whole(path, lambda temporary: temporary.write_text(text))
+    write_whole(path, lambda temporary: temporary.write_text(text, encoding="utf-8"))

@@ -220,7 +220,7 @@ def mark(table, results, settings):
             table.loc[inside, "bistable"] = pd.NA
         if found.get("followed", True):
             followed[token] = {"setting": setting, "folds": found.get("folds", []), "error": found.get("error", ""),
-                               "window": window}
+                               "window": window, "segments": found.get("segments", [])}
         for index in indices:
             rpm, amplitude = float(table.at[index, "rpm"]), float(table.at[index, "x_top_amplitude"])
             if window is None or not (window[0] <= rpm <= window[1]) or not math.isfinite(amplitude):

@@ -93,3 +93,14 @@ def test_every_subpackage_is_installed():
     found = {"pvard_cosim." + ".".join(p.parent.relative_to(ROOT / "pvard_cosim").parts)
              for p in (ROOT / "pvard_cosim").rglob("__init__.py") if p.parent != ROOT / "pvard_cosim"}
     assert found <= listed, sorted(found - listed)
+
+
+@pytest.mark.parametrize("page", ["README.md", "docs/fmus.md"])
+def test_the_fmpy_line_as_written_writes_its_rows(page, tmp_path):
+    # fmpy, another tool's command line, run on our FMU exactly as the page writes it
+    line = re.search(r"fmpy simulate\s+(\S+\.fmu) --output-file (\S+?)`?(\s|$)", (ROOT / page).read_text())
+    fmu, out = line.group(1), line.group(2)
+    subprocess.run([sys.executable, "-m", "fmpy", "simulate", str(ROOT / fmu), "--output-file", out], cwd=tmp_path,
+                   check=True, capture_output=True)
+    rows = (tmp_path / out).read_text().splitlines()
+    assert rows[0] == '"time","x_top","delta_stack","F_bit"' and len(rows) > 100

@@ -177,3 +177,15 @@ def _problem(metrics, flat_at, travel):
         return (f"the coupling's energy residual is {metrics['energy_error']:.2g} of the energy it carried over a "
                 f"steady revolution (allowed {ENERGY_TOLERANCE:g}): the co-simulation is not accurate here")
     return outside(metrics["delta_stack_min"], metrics["delta_stack_max"], flat_at, travel)
+
+
+def peak(rows, segments=()):
+    """(amplitude [m], rpm) of the largest stable orbit known at a setting: its settled ``rows``
+    (a sweep's, ``converged``) and the stable branches of its continuation ``segments``; None
+    where neither has one. An unsettled run is no orbit, so never a peak."""
+    settled = rows[rows["converged"].astype(bool) & (rows["rpm"] > 0)]
+    found = list(zip(settled["x_top_amplitude"], settled["rpm"]))
+    for segment in segments:
+        if segment["stable"]:
+            found += list(zip(segment["x_top_amplitude"], segment["rpm"]))
+    return tuple(map(float, max(found))) if found else None

@@ -328,18 +328,6 @@ def stable_amplitudes(segments, rpm):
     return found
 
 
-def peak(rows, segments=()):
-    """(amplitude [m], rpm) of the largest stable orbit known at a setting: its settled ``rows``
-    (a sweep's, ``converged``) and the stable branches of its continuation ``segments``; None
-    where neither has one. An unsettled run is no orbit, so never a peak."""
-    settled = rows[rows["converged"].astype(bool) & (rows["rpm"] > 0)]
-    found = list(zip(settled["x_top_amplitude"], settled["rpm"]))
-    for segment in segments:
-        if segment["stable"]:
-            found += list(zip(segment["x_top_amplitude"], segment["rpm"]))
-    return tuple(map(float, max(found))) if found else None
-
-
 def amplitude(orbit):
     return float(np.ptp(orbit.revolution["x_top"])) / 2
 

@@ -94,8 +94,8 @@ def verdict(holds, rule):
 
 def curve_peaks(context, number, curve):
     """{value of ``curve``: (peak amplitude [m], its speed [rpm])} of Figure ``number``
-    (:func:`pvard_cosim.orbits.response.peak`: settled rows and the continuation's stable branches)."""
-    from ..orbits.response import peak
+    (:func:`pvard_cosim.analysis.steady_state.peak`: settled rows and the continuation's stable branches)."""
+    from ..analysis.steady_state import peak
 
     table = pd.read_csv(context.out / f"figure{number}.csv")
     followed = context.out / f"figure{number}.csv.orbits.json"

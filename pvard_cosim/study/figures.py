@@ -99,7 +99,7 @@ def curve_rows(table, names):
     """(peak amplitude, cells) per curve of a sweep table, in the order of ``names``' values."""
     from .. import sweep
     from ..modes import modes
-    from ..orbits.response import peak
+    from ..analysis.steady_state import peak
 
     followed = {tuple(float(f["setting"][n]) for n in names): f for f in table.attrs.get("bistable", {}).values()}
     rows = []

@@ -14,10 +14,10 @@ import math
 import warnings
 from dataclasses import dataclass, field
 
+from ..errors import PvardWarning
 from ..physics import SPRINGS
 from ..physics.rig import LDS_RUBBERS, LDS_STACK_SPACE, SDS_RUBBERS
 from ..physics.stack import stack_length
-from ..errors import PvardWarning
 
 # The rubbers' damping ratios a setting takes: the study's range runs from neoprene's 0.05 (its
 # default) to critical damping (Table 2, 0.05-1.00); the search takes the first three, and a

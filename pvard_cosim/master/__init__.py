@@ -7,15 +7,15 @@ import warnings
 
 import numpy as np
 
+from ..catalog import system_defaults
 from ..errors import Interrupted
 from ..parameters import check, check_rows, check_run, check_time
 from ..travel import warn_outside
 from .algorithms import DEFAULT, MASTERS, Master, master_class
-from .loop import Diverged
 from .energy import ENERGY_TOLERANCE
-from ..catalog import system_defaults
-from .plan import plan, system_plan
 from .excitation import period, step_for
+from .loop import Diverged
+from .plan import plan, system_plan
 from .replace import replaced
 from .ssp import SSPError, export_ssp, is_ssp, plan_of
 from .ssp import read as read_ssp

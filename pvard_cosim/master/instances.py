@@ -13,9 +13,9 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions
 
+from ..errors import PvardError
 from ..support.archives import check_members
 from . import stepper
-from ..errors import PvardError
 
 FMI2_WARNING = 1
 UNPACKED = []  # the folders this process extracted FMUs into

@@ -4,10 +4,9 @@ the loop turned into an exception that names the FMU, the interface and the time
 
 import ctypes
 
-
+from ..errors import PvardError
 from . import stepper
 from .instances import FMUError, slave
-from ..errors import PvardError
 
 
 class Diverged(PvardError, RuntimeError):

@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from ..errors import PvardError
 
 # accepted: max |P(x) - x| / scale. Ten times the FMU map's integrator tolerance: asked for its

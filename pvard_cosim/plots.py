@@ -8,6 +8,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from .support.labels import value_label  # noqa: E402  (the figures' labels; the CLI prints the same)
+
 
 def _save(fig, path, rect=(0, 0, 1, 1)):
     fig.tight_layout(rect=rect)
@@ -69,13 +71,28 @@ def validation_errors(table, path, title):
     return _save(fig, path)
 
 
-def time_series(frame, path, title):
-    """Each output of a simulation against time, one panel each."""
+# how a person reads a built-in system's outputs: the label with its unit, the factor from SI
+SERIES = {"x_top": ("top-mass displacement [mm]", 1e3), "delta_stack": ("stack compression [mm]", 1e3),
+          "F_bit": ("bit force [kN]", 1e-3), "stroke_used": ("stroke used [1]", 1.0),
+          "energy_residual": ("coupling energy residual [J]", 1.0),
+          "energy_exchanged": ("energy through couplings [J]", 1.0), "energy_source": ("energy from the rock [J]", 1.0)}
+
+
+def time_series(frame, path, title, flat_at=None):
+    """Each output of a simulation against time, one panel each, in mm and kN where it is a
+    built-in system's (another FMU's output by its name); with ``flat_at`` [m], the stack's
+    lift-off (0) and flat limits drawn on its compression."""
     names = [c for c in frame.columns if c != "time"]
     fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.2 * len(names)), sharex=True, squeeze=False)
     for ax, name in zip(axes[:, 0], names):
-        ax.plot(frame["time"], frame[name], lw=0.8)
-        ax.set_ylabel(name)
+        label, scale = SERIES.get(name, (name, 1.0))
+        ax.plot(frame["time"], frame[name] * scale, lw=0.8)
+        if name == "delta_stack" and flat_at is not None and math.isfinite(flat_at):
+            for level, limit in ((0.0, "lift-off"), (flat_at, "flat")):
+                ax.axhline(level * scale, color="red", lw=0.8, ls="--")
+                ax.annotate(limit, (1.0, level * scale), xycoords=("axes fraction", "data"), xytext=(3, 0),
+                            textcoords="offset points", va="center", fontsize=8, color="red")
+        ax.set_ylabel(label, fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle(title)
@@ -136,19 +153,6 @@ def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=N
             ax.legend(fontsize="small", title="x flat, o lift-off, v bit bounce, + unsettled,\n: natural frequency, "
                       "D the other stable orbit\n(two coexist: the rig's history picks)", title_fontsize="small")
     return _save(fig, path)
-
-
-def value_label(name, value):
-    """A curve's or a panel's label, in the figure's units (a rock amplitude in mm, not m)."""
-    if name is None:
-        return None
-    if isinstance(value, str):
-        return value
-    if name == "amplitude":
-        return f"a = {value * 1e3:g} mm"
-    if name == "wob":
-        return f"WOB = {value / 1e3:g} kN"
-    return f"{name} = {value:g}"
 
 
 def _modal_speeds(system, rows, top):

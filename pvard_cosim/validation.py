@@ -76,22 +76,26 @@ LIFT_OFF = ("The stack lifts off and lands every revolution: the rubbers' force 
             "(shooting on the system FMU).")
 
 
+# The first cases run where they were chosen, 2 plates at 200 rpm (the FMUs' defaults before they
+# became the operating point): the stack is pressed at 0.5 mm and goes flat at 2 mm.
+CHOSEN_AT = {"plates": 2, "rpm": 200.0}
+
 CASES = (
-    Case("compliant", "CompliantSDS", {}, 3.0, 0.01, 1e-3, ("ijcsa",)),
+    Case("compliant", "CompliantSDS", CHOSEN_AT, 3.0, 0.01, 1e-3, ("ijcsa",)),
     # the study's flat-stack case: the stack reaches flat at the crests of the response
-    Case("flat stack", "CompliantSDS", {"amplitude": 2e-3}, 3.0, 0.02, 1e-3, ("ijcsa",),
+    Case("flat stack", "CompliantSDS", {**CHOSEN_AT, "amplitude": 2e-3}, 3.0, 0.02, 1e-3, ("ijcsa",),
          "At the crests the stack goes flat and its stiffness jumps from ~6e4 N/m to the string's 1.5e8 N/m "
          "between the top mass (TopDrive FMU) and the 10 kg lower body (DrillString FMU): a 4000 rad/s mode "
          "across an FMU boundary, which an explicit exchange cannot follow unless H is far below 1/4000 s. "
          "Jacobi and Gauss-Seidel then make up energy at the contact and are refused (Diverged) or wrong; the "
          "interface-Jacobian master solves the exchange with Newton's method (its ramps are A-stable), "
          "re-measures the interface Jacobian when the stack stiffens and halves the steps that do not converge."),
-    Case("rigid", "RigidSDS", {}, 1.0, 0.01, 1e-3, ("ijcsa",),
+    Case("rigid", "RigidSDS", CHOSEN_AT, 1.0, 0.01, 1e-3, ("ijcsa",),
          "Without the p-VARD the 115 kg top mass (TopDrive FMU) sits directly on the 1.5e8 N/m string "
          "(RigidDrillString FMU): omega = 1060 rad/s across the boundary, rung by the impulsive start and damped "
          "at zeta = 0.0004. The explicit masters need H well below 1e-4 s; the interface-Jacobian master stays "
          "stable at any step and meets 1 % at 1 ms."),
-    Case("LDS", "CompliantLDS", {}, 3.0, 0.01, 1e-3, ("ijcsa",)),
+    Case("LDS", "CompliantLDS", {"rpm": 200.0}, 3.0, 0.01, 1e-3, ("ijcsa",)),
     Case("lift-off (Figure 33)", "CompliantSDS", {**FIGURE_33, "rpm": 290.0}, 2.0, 0.01, 1e-3, ("ijcsa",),
          LIFT_OFF, "orbit"),
     Case("lift-off (Figure 34)", "CompliantSDS", {**FIGURE_34, "rpm": 280.0}, 2.0, 0.01, 1e-3, ("ijcsa",),

@@ -4,6 +4,7 @@ import os
 import re
 import signal
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -45,15 +46,15 @@ def test_bad_dimensions_exit_with_the_message(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_an_operating_map_marks_the_flat_stack_at_resonance(tmp_path):
-    # 2 x 2 grid plus one point per amplitude at the natural frequency (214 rpm): at resonance
-    # 2 mm of rock motion flattens the stack (I h = 24.4 mm), 0.2 mm does not
+    # 2 x 2 grid plus one point per amplitude at the natural frequency (295.8 rpm at the defaults, no
+    # plates: the study's "300 rpm"): at resonance 2 mm of rock motion flattens the stack (I h = 24.4 mm), 0.2 mm does not
     args = ["map", "CompliantSDS", "--points", "2", "--x-range", "100", "400", "--y-range", "0.2e-3", "2e-3",
             "--out", str(tmp_path)]
     assert main(args) == 0
     table = pd.read_csv(tmp_path / "map_CompliantSDS_rpm_amplitude.csv")
     assert (tmp_path / "map_CompliantSDS_rpm_amplitude.png").exists()
     resonance = table[~table["rpm"].isin([100.0, 400.0])].set_index("amplitude")
-    assert len(table) == 6 and resonance["rpm"].iloc[0] == pytest.approx(213.9, abs=0.1)
+    assert len(table) == 6 and resonance["rpm"].iloc[0] == pytest.approx(295.8, abs=0.1)
     assert resonance.loc[2e-3, "flat"] and not resonance.loc[0.2e-3, "flat"]
 
 
@@ -222,3 +223,46 @@ def test_the_version_is_the_packages(capsys):
 
     assert main(["--version"]) == 0
     assert capsys.readouterr().out.strip() == f"pvard-cosim {__version__}"
+
+
+# --- one operating point: the FMUs' defaults are the report's ----------------------------------
+
+FIGURE_33 = Path(__file__).parents[1] / "docs" / "study" / "figure33.csv"  # the main job's committed run
+# fmpy records 626 rows over its 5 s (8 ms apart, 25 a revolution at 300 rpm): a sampled peak
+# falls short of the true one by up to 1 - cos(pi / 25) = 0.8 %, hence 1 %
+SAMPLED = 0.01
+
+
+def report_point(rpm=300.0, zeta=0.15):
+    table = pd.read_csv(FIGURE_33)
+    (row,) = table[(table["rpm"] == rpm) & (table["zeta"] == zeta)].itertuples()
+    assert row.converged and row.plates == 0 and row.I == 20 and row.J == 1 and row.amplitude == 0.5e-3
+    return row
+
+
+def test_the_command_line_fmpy_and_the_report_agree_at_the_default_operating_point(tmp_path, capsys):
+    from fmpy import simulate_fmu
+
+    from pvard_cosim.catalog import FMUS
+
+    point = report_point()
+    assert main(["simulate", "CompliantSDS", "--out", str(tmp_path / "run.csv")]) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("CompliantSDS at its defaults, the study's operating point: I = 20, J = 1, plates = 0, "
+                              "zeta = 0.15, a = 0.5 mm, rpm = 300")
+    ours = float(re.search(r"steady state from [\d.]+ s: top-mass amplitude ([\d.]+) mm", printed)[1])
+    assert ours == pytest.approx(point.x_top_amplitude * 1e3, rel=SAMPLED)
+    assert (tmp_path / "run.png").stat().st_size > 0  # drawn beside the CSV by default
+    result = simulate_fmu(str(FMUS / "CompliantSDS.fmu"))  # fmpy with its own defaults, as `fmpy simulate` runs it
+    last = result["time"] >= result["time"][-1] - 60.0 / 300.0 - 1e-9
+    assert np.ptp(result["x_top"][last]) / 2 == pytest.approx(point.x_top_amplitude, rel=SAMPLED)
+
+
+def test_simulate_says_what_it_ran_at_and_what_the_stack_did(tmp_path, capsys):
+    assert main(["simulate", "CompliantSDS", "--set", "amplitude=2e-3", "--set", "rpm=290", "--no-plot",
+                 "--out", str(tmp_path / "run.csv")]) == 0
+    printed = capsys.readouterr().out
+    assert "but a = 2 mm (default 0.5 mm), rpm = 290 (default 300)" in printed
+    # 2 mm at resonance: the stack lifts off (the study's flat/lift-off regime above 1.4 mm)
+    assert re.search(r"stack compression -[\d.]+ mm to [\d.]+ mm \(lifts off: lift-off at 0, flat at 24.4 mm\)", printed)
+    assert not (tmp_path / "run.png").exists()

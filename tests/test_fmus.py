@@ -24,6 +24,7 @@ from pvard_cosim.models.systems import SDS_SPRING
 from pvard_cosim.modes import periodic_start
 from pvard_cosim.physics import LDS_SPRINGS
 from pvard_cosim.physics import DrillString, SpringStack, weight_on_bit
+from pvard_cosim.physics.rig import OPERATING_PLATES  # the FMUs' default plates
 from pvard_cosim.physics.units import G
 
 LOWER_BODY = 10.0  # kg, Table 2
@@ -117,7 +118,7 @@ def test_restoring_a_saved_state_reproduces_the_trajectory_exactly(instance):
 # Each component FMU under constant inputs, stepped by libcosim (a C++ master) and by fmpy:
 # the same code with the same steps must give the same outputs.
 COMPONENT_INPUTS = {
-    "TopDrive": {"flange_b.f": -weight_on_bit(2) - 50.0},
+    "TopDrive": {"flange_b.f": -weight_on_bit(OPERATING_PLATES) - 50.0},
     "PVARDTool": {"flange_a.v": -0.01, "flange_b.v": 0.02},
     "DrillString": {"flange_a.f": 1200.0, "flange_b.v": 0.005},
     "BitRock": {"flange.f": 0.0},
@@ -155,11 +156,11 @@ def test_libcosim_steps_each_component_like_fmpy(name, instance):
 def test_top_drive_accelerates_by_newtons_law(instance):
     fmu = instance("TopDrive")
     push = 50.0  # N beyond the static weight, upwards
-    fmu.initialize(**{"flange_b.f": -weight_on_bit(2) - push})
+    fmu.initialize(**{"flange_b.f": -weight_on_bit(OPERATING_PLATES) - push})
     for k in range(100):
         fmu.fmu.doStep(k * 1e-3, 1e-3)
     (v,) = fmu.get("flange_b.v")
-    assert v == pytest.approx(-push / (weight_on_bit(2) / G) * 0.1, rel=1e-9)
+    assert v == pytest.approx(-push / (weight_on_bit(OPERATING_PLATES) / G) * 0.1, rel=1e-9)
 
 
 @pytest.mark.parametrize("name, values, message", [
@@ -220,7 +221,7 @@ def test_the_tools_rubbers_push_only_while_the_stack_is_compressed(instance):
     # (the reference's law, tests/test_reference.py)
     from pvard_cosim.lumped import make
 
-    model = make("CompliantSDS", {})  # the FMU's defaults: I = 20, J = 1, 2 plates, zeta = 0.15
+    model = make("CompliantSDS", {})  # the FMU's defaults: I = 20, J = 1, no plates, zeta = 0.15
     moving = {"flange_a.v": -0.01, "flange_b.v": 0.02}  # the plates part at 0.03 m/s
     for offset, expected in ((model.delta0 + 1e-4, 0.0),
                              (0.0, float(model.stack.load(model.delta0, -1.0)) + model.b * -0.03)):

@@ -17,7 +17,7 @@ from fmu_helpers import COMPONENT_FMUS, SYSTEM_FMUS, fmu_path
 
 
 def amplitude(result, last=0.6):
-    tail = result["time"] >= result["time"][-1] - last  # two revolutions at the default 200 rpm
+    tail = result["time"] >= result["time"][-1] - last  # three revolutions at the default 300 rpm
     return np.ptp(result["x_top"][tail]) / 2
 
 

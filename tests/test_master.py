@@ -96,7 +96,7 @@ def test_the_interface_jacobian_master_costs_at_most_three_fmu_steps_per_macro_s
     assert error(run, compliant_reference) < 1e-3
 
 
-FLAT = {"amplitude": 2e-3}  # at 200 rpm the stack goes flat at the crests
+FLAT = {"plates": 2, "rpm": 200.0, "amplitude": 2e-3}  # the stack goes flat at the crests
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +123,7 @@ def test_a_coupling_that_creates_energy_no_source_explains_is_refused():
 
 
 @pytest.mark.parametrize("parameters, within", [
-    ({}, 0.01),                                                                            # was 6.7 % off
+    ({"plates": 2, "rpm": 200.0}, 0.01),                                                   # was 6.7 % off
     ({"I": 20, "J": 1, "plates": 0, "zeta": 0.15, "amplitude": 0.5e-3, "rpm": 296.0}, 0.01),  # was 16 % off
     pytest.param(FLAT, 0.02, marks=pytest.mark.slow),                                      # was refused
 ], ids=["defaults", "near lift-off", "flat stack"])
@@ -290,7 +290,7 @@ def test_a_rock_that_tears_the_tool_apart_is_said_to_be_beyond_the_model():
 
 
 def test_validation_marks_an_inaccurate_run_and_records_a_refused_step():
-    case = dataclasses.replace(validation.CASES[0], stop_time=1.5)  # defaults: 200 rpm, one lobe, 0.3 s
+    case = dataclasses.replace(validation.CASES[0], stop_time=1.5)  # 2 plates, 200 rpm, one lobe: 0.3 s
     table = validation.run_case(case, steps=(0.02, 2.0), masters=("jacobi",), progress=lambda line: None)
     coarse, refused = (row for _, row in table.iterrows())
     assert coarse["amplitude_error"] > validation.ACCURATE  # 15 samples per period: Jacobi is far off

@@ -10,6 +10,7 @@ from fmu_helpers import fmu_path
 from pvard_cosim import reference
 from pvard_cosim.modes import modes
 from pvard_cosim.physics import DrillString, SpringStack, formation_stiffness, spring, weight_on_bit
+from pvard_cosim.physics.rig import OPERATING_PLATES  # the FMUs' default plates
 from pvard_cosim.physics.units import G
 from pvard_cosim.lumped import make
 
@@ -58,7 +59,7 @@ def test_the_rigid_strings_damping_ratio_is_its_top_mass_modes():
     k_s, k_f = string.stiffness, formation_stiffness()
     lowest = modes("RigidSDS").iloc[0]
     assert lowest["zeta"] == pytest.approx(0.01 * (k_f / (k_s + k_f)) ** 1.5, rel=0.05)
-    assert lowest["omega"] == pytest.approx(np.sqrt(k_s * k_f / (k_s + k_f) / (weight_on_bit(2) / G)), rel=0.01)
+    assert lowest["omega"] == pytest.approx(np.sqrt(k_s * k_f / (k_s + k_f) / (weight_on_bit(OPERATING_PLATES) / G)), rel=0.01)
 
 
 def test_a_unilateral_contact_lets_the_bit_leave_the_rock_where_the_spring_would_pull_it():

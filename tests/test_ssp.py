@@ -241,7 +241,7 @@ def test_fmpys_own_ssp_simulator_runs_the_export_whose_signs_the_fmus_carry(tmp_
         theirs = simulate_ssp(str(path), stop_time=stop, step_size=1e-4, parameter_set=values)
         ours = cosimulate(path, master="jacobi", step=1e-4)
         assert ours.attrs["notes"] == [] and "energy_residual" in ours  # the reaction outputs still form bonds
-        last = 60.0 / 200.0  # the last revolution at the default 200 rpm
+        last = 60.0 / 300.0  # the last revolution at the default 300 rpm
         swing = lambda values, times: np.ptp(values[times >= stop - last - 1e-9])
         ratio = swing(theirs["drill.flange_b.reaction"], theirs["time"]) / swing(
             ours["drill.flange_b.reaction"].to_numpy(), ours["time"].to_numpy())

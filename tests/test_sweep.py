@@ -170,8 +170,8 @@ def test_the_explicit_masters_rows_are_flagged_where_their_energy_residual_shows
 
 
 def test_an_inaccurate_coupling_is_flagged_by_its_energy_residual():
-    # Jacobi at 1 ms at the compliant default: no blow-up, but 13 % off the reference
-    point = {"rpm": 200.0}
+    # Jacobi at 1 ms at 2 plates, 200 rpm: no blow-up, but 13 % off the reference
+    point = {"plates": 2, "rpm": 200.0}
     explicit = sweep.simulate_point("CompliantSDS", point, master="jacobi", step=1e-3)
     reference = sweep.simulate_point("CompliantSDS", point, engine="reference")
     assert abs(explicit["x_top_amplitude"] / reference["x_top_amplitude"] - 1) > 0.02

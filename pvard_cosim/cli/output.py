@@ -7,6 +7,7 @@ import os
 from pathlib import Path
 
 from ..support.files import write_text, write_whole
+from ..support.labels import kn, mm, setting_text, value_label
 
 MADE = []  # folders this command made: removed again, if still empty, when it ends in a user error
 
@@ -87,6 +88,62 @@ def response_summary(table):
     return "\n".join(lines)
 
 
+OPERATING = ("spring", "I", "J", "plates", "wob", "zeta", "amplitude", "rpm")  # what a technician sets
+
+
+def departures(system, parameters):
+    """The line a verb prints before it runs: the operating point it runs at, as the parameters
+    that differ from ``system``'s defaults (the FMUs' own: the study's operating point)."""
+    from ..catalog import top_level_defaults
+
+    defaults = top_level_defaults(system)
+    changed = {n: v for n, v in parameters.items() if n not in defaults or float(v) != float(defaults[n])}
+    if not changed:
+        shown = {n: defaults[n] for n in OPERATING if n in defaults}
+        return f"{system} at its defaults, the study's operating point: {setting_text(shown)}"
+    was = ", ".join(f"{value_label(n, v)} (default {value_label(n, defaults[n]).split(' = ', 1)[1]})"
+                    if n in defaults else value_label(n, v) for n, v in changed.items())
+    return f"{system} at its defaults (the study's operating point) but {was}"
+
+
+def steady_summary(frame, system, parameters):
+    """One line on a run of a built-in system: its steady state (the top mass's amplitude, the
+    stack's range against its lift-off and flat limits, the bit force's range) or why the run
+    gives none. Judged by the rule every sweep point is (:func:`~pvard_cosim.analysis.steady_state.steady_state`)."""
+    import math
+
+    from ..analysis.steady_state import CYCLES_SETTLED, persistence, steady_state
+    from ..lumped import DEFAULTS
+    from ..modes import modes
+    from ..physics.excitation import period
+    from ..travel import strokes_of
+
+    values = {**DEFAULTS[system], **parameters}
+    cycles_per_minute, amplitude = values["rpm"] * values["lobes"], values["amplitude"]
+    if "delta_stack" not in frame:  # the rigid string has no stack
+        frame = frame.assign(delta_stack=math.nan)
+    flat_at, travel = strokes_of(system, values)
+    excited = cycles_per_minute > 0 and amplitude != 0
+    persist = persistence(modes(system, parameters), period(cycles_per_minute)) if excited else 1.0
+    try:
+        metrics = steady_state(frame, cycles_per_minute, amplitude, flat_at, travel, persist=persist)
+    except ValueError:
+        return (f"no steady state to report: {frame['time'].iloc[-1]:g} s is under {CYCLES_SETTLED + 1} revolutions "
+                f"at {values['rpm']:g} rpm (give a longer --stop-time)")
+    when = (f"steady state from {metrics['settled_time']:.3g} s" if metrics["converged"] else
+            f"NOT SETTLED by {frame['time'].iloc[-1]:g} s (the worst of its second half, not a steady state; give a "
+            "longer --stop-time)")
+    parts = [f"{when}: top-mass amplitude {mm(metrics['x_top_amplitude'])}"]
+    if math.isfinite(flat_at):
+        low, high = metrics["delta_stack_min"], metrics["delta_stack_max"]
+        state = "lifts off" if low <= 0 else "flat at the crests" if high >= flat_at else "between its limits"
+        parts.append(f"stack compression {mm(low)} to {mm(high)} ({state}: lift-off at 0, flat at {mm(flat_at)})")
+    parts.append(f"bit force {kn(metrics['F_bit_min'])} to {kn(metrics['F_bit_max'])}")
+    if metrics["problem"]:
+        parts.append(metrics["problem"])
+    return "; ".join(parts)
+
+
 def box_text(counts):
     tolerances, mu = counts["tolerances"], counts["mu"]
     return (f"rpm +-{tolerances['rpm']:.0%}, zeta +-{tolerances['zeta']:.0%}, amplitude +-{tolerances['amplitude']:.0%}, "
@@ -104,5 +161,6 @@ def replacement_tag(replace):
     return f"{names}-{digest.hexdigest()[:8]}"
 
 
-__all__ = ["MADE", "writable_folder", "writable_file", "unmake", "write_csv", "write_text", "response_summary",
+__all__ = ["MADE", "writable_folder", "writable_file", "unmake", "write_csv", "write_text", "departures",
+           "steady_summary", "response_summary",
            "box_text", "replacement_tag"]

@@ -131,8 +131,9 @@ def build_parser():
                           help="your FMU in place of a component (e.g. rock=my_rock.fmu:flange.v=v_out,flange.f=f_in)")
     simulate.add_argument("--reference", action="store_true", help="solve the reference ODE instead")
     simulate.add_argument("--out", default="simulation.csv", help="the CSV file to write (default simulation.csv; "
-                          "--plot draws beside it)")
-    simulate.add_argument("--plot", action="store_true", help="also a PNG beside the CSV")
+                          "the plot is drawn beside it, as .png)")
+    simulate.add_argument("--plot", action=argparse.BooleanOptionalAction, default=True,
+                          help="a PNG of every output beside the CSV (default: drawn)")
 
     validate = verbs.add_parser("validate", help="every system x master x step against the reference ODE")
     validate.add_argument("--out", default="validation", help="output folder (default validation)")

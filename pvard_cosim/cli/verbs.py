@@ -6,12 +6,14 @@ import sys
 from pathlib import Path
 
 from .. import spring_curves
-from ..catalog import systems
+from ..catalog import systems, top_level_defaults
 from ..errors import Interrupted
 from ..parameters import check_time
 from ..physics import DiscSpring, spring
 from ..physics.units import length
-from .output import box_text, replacement_tag, response_summary, writable_file, writable_folder, write_csv, write_text
+from ..support.labels import setting_text
+from .output import (box_text, departures, replacement_tag, response_summary, steady_summary, writable_file,
+                     writable_folder, write_csv, write_text)
 from .parser import FRICTION_LAW_NAMES
 
 DEFAULT_STOP_TIME = 5.0  # s, of a system's run
@@ -95,23 +97,30 @@ def cmd_simulate(args):
     out = writable_file(args.out)
     if args.plot and out.with_suffix(".png") == out:
         raise ValueError(f"--out {args.out}: the rows are written there as CSV and the plot beside them as .png; "
-                         "name the CSV (e.g. result.csv)")
+                         "name the CSV (e.g. result.csv), or give --no-plot")
+    if not ssp:
+        print(departures(args.system, parameters))
     try:
         if args.reference:
             result = reference.solve(args.system, stop_time=stop_time, parameters=parameters)
-        else:  # a DataFrame only to draw: pandas' import is most of a short run's start
+        else:  # a DataFrame only to summarise or draw: pandas' import is most of a short run's start
             result = cosimulate(args.system, master=args.master, step=args.step, stop_time=stop_time,
-                                parameters=parameters, tolerance=args.tolerance, as_frame=args.plot,
+                                parameters=parameters, tolerance=args.tolerance, as_frame=args.plot or not ssp,
                                 output=args.output, replace=dict(args.replace or []))
     except Interrupted as stopped:  # keep what was done
         write_csv(stopped.result, out)
         raise Interrupted(f"{stopped}; the rows up to then are in {out}", stopped.result) from None
     write_csv(result, out)
     print(out)
+    if not ssp:
+        print(steady_summary(result, args.system, parameters))
     if args.plot:
         from .. import plots  # matplotlib, loaded only by a verb that draws
+        from ..travel import strokes_of
 
-        print(plots.time_series(result, out.with_suffix(".png"), f"{args.system} {parameters or ''}"))
+        title = f"{args.system}, {setting_text(parameters)}" if parameters else f"{args.system} at its defaults"
+        flat_at = None if ssp else strokes_of(args.system, {**top_level_defaults(args.system), **parameters})[0]
+        print(plots.time_series(result, out.with_suffix(".png"), title, flat_at=flat_at))
 
 
 def cmd_validate(args):
@@ -213,7 +222,7 @@ def cmd_response(args):
     print(f"{len(table)} orbits ({int((~table['stable']).sum())} unstable), {cost['revolutions']} revolutions "
           f"({cost['simulated_time']:.0f} s simulated) in {cost['wall_time']:.1f} s")
     print(out / f"{name}.csv")
-    setting = ", ".join(plots.value_label(n, v) for n, v in parameters.items())
+    setting = setting_text(parameters)
     print(plots.response_figure(table, out / f"{name}.png", f"{args.system}{', ' + setting if setting else ''}: "
                                 f"periodic orbits, {args.rpm[0]:g}-{args.rpm[1]:g} rpm"))
 

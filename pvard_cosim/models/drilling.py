@@ -14,8 +14,9 @@ from pvard_cosim.physics import (LDS_SPRINGS, DrillString as StringData, Frictio
                                  friction_direction, stack_load)
 from pvard_cosim.physics import excitation
 from pvard_cosim.physics.stack import stack_length
-from pvard_cosim.physics.rig import (FORMATION_DAMPING_RATIO, LDS_STACK_SPACE, LDS_TOP_MASS, LOWER_BODY_MASS, SDS_RUBBERS,
-                                     MAX_LOBES, MAX_RPM, RAMP, WOB_INTERCEPT, WOB_PER_PLATE, damping_coefficient, top_mass)
+from pvard_cosim.physics.rig import (FORMATION_DAMPING_RATIO, LDS_STACK_SPACE, LDS_TOP_MASS, LOWER_BODY_MASS, MAX_LOBES,
+                                     MAX_RPM, OPERATING_PLATES, OPERATING_RPM, RAMP, SDS_RUBBERS, WOB_INTERCEPT,
+                                     WOB_PER_PLATE, damping_coefficient, top_mass, weight_on_bit)
 from pvard_cosim.physics.friction import ENERGY, STUDY
 from pvard_cosim.physics.rubber import lab_damping_coefficient
 from pvard_cosim.physics.backend import SYMPY
@@ -23,7 +24,8 @@ from pvard_cosim.physics.units import G
 
 from .translational import Damper, Mass, PartialCompliant, PartialTwoFlanges, SpringDamper
 
-SDS_TOP_MASS = top_mass(2)  # kg, with the default two plates
+SDS_WEIGHT = weight_on_bit(OPERATING_PLATES)  # N, at the operating point's plates
+SDS_TOP_MASS = top_mass(OPERATING_PLATES)  # kg
 
 
 class TopDrive(Mass):
@@ -34,7 +36,7 @@ class TopDrive(Mass):
     Connectors: flange_b (to the string below)
     """
 
-    def __init__(self, name, plates=2):
+    def __init__(self, name, plates=OPERATING_PLATES):
         Component.__init__(self, name)
         plates = self.parameter("plates", plates, min=0, integer=True, description="suspended WOB plates")
         self.weight = self.parameter("weight", WOB_INTERCEPT + WOB_PER_PLATE * plates, "N", description="static WOB")
@@ -178,7 +180,7 @@ class PVARDTool(Component):
     Connectors: flange_a (top), flange_b (bottom)
     """
 
-    def __init__(self, name, disc, I=20, J=1, zeta=0.15, mu_e=0.0, mu_s=0.0, static_load=1128.7,
+    def __init__(self, name, disc, I=20, J=1, zeta=0.15, mu_e=0.0, mu_s=0.0, static_load=SDS_WEIGHT,
                  sprung_mass=115.1, rubbers=SDS_RUBBERS, spring=3, friction_law=ENERGY):
         super().__init__(name)
         lds = disc is None
@@ -251,7 +253,7 @@ class DrillString(Component):
     Connectors: flange_a (top), flange_b (the rock)
     """
 
-    def __init__(self, name, static_load=1128.7, lower_body_mass=LOWER_BODY_MASS, string=None, k_formation=None,
+    def __init__(self, name, static_load=SDS_WEIGHT, lower_body_mass=LOWER_BODY_MASS, string=None, k_formation=None,
                  zeta_formation=FORMATION_DAMPING_RATIO, contact=BILATERAL, modal_mass=SDS_TOP_MASS):
         super().__init__(name)
         string = string or StringData.sds()
@@ -298,7 +300,7 @@ class BitRock(Component):
     Outputs: s [m], flange.v [m/s]
     """
 
-    def __init__(self, name, amplitude=0.5e-3, rpm=200.0, ramp=RAMP, lobes=1):
+    def __init__(self, name, amplitude=0.5e-3, rpm=OPERATING_RPM, ramp=RAMP, lobes=1):
         super().__init__(name)
         a = self.parameter("amplitude", amplitude, "m", min=0.0, description="rock displacement amplitude")
         rpm = self.parameter("rpm", rpm, "rpm", min=0.0, max=MAX_RPM, description="rotary speed")

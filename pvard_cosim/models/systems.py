@@ -9,7 +9,7 @@ from types import SimpleNamespace
 
 from pvard_cosim.blocks import Component
 from pvard_cosim.physics import spring
-from pvard_cosim.physics.rig import LDS_RUBBERS, LDS_STROKE_LIMIT, LDS_TOP_MASS, MAX_RPM, RAMP
+from pvard_cosim.physics.rig import LDS_RUBBERS, LDS_STROKE_LIMIT, LDS_TOP_MASS, MAX_RPM, RAMP, OPERATING_PLATES, OPERATING_RPM
 
 from pvard_cosim.physics.friction import ENERGY
 
@@ -24,7 +24,7 @@ class RigidSDS(Component):
 
     def __init__(self, name="RigidSDS"):
         super().__init__(name)
-        plates = self.parameter("plates", 2, min=0, integer=True, description="suspended WOB plates")
+        plates = self.parameter("plates", OPERATING_PLATES, min=0, integer=True, description="suspended WOB plates")
         excitation = rock_parameters(self)
         contact = contact_parameter(self, BILATERAL)
         top = self.add(TopDrive("top", plates))
@@ -45,7 +45,7 @@ class CompliantSDS(Component):
         super().__init__(name)
         I = self.parameter("I", 20, min=1, integer=True, description="discs in series")
         J = self.parameter("J", 1, min=1, integer=True, description="discs in parallel")
-        plates = self.parameter("plates", 2, min=0, integer=True, description="suspended WOB plates")
+        plates = self.parameter("plates", OPERATING_PLATES, min=0, integer=True, description="suspended WOB plates")
         p = compliant_parameters(self)
         top = self.add(TopDrive("top", plates))
         pvard = self.add(PVARDTool("pvard", SDS_SPRING, I, J, p.zeta, p.mu_e, p.mu_s, top.weight, top.m,
@@ -77,7 +77,7 @@ def rock_parameters(system):
     """The rock's parameters of a system, in the order every system declares them: amplitude,
     rpm, ramp, lobes (as :class:`BitRock` takes them)."""
     amplitude = system.parameter("amplitude", 0.5e-3, "m", min=0.0, description="rock displacement amplitude")
-    rpm = system.parameter("rpm", 200.0, "rpm", min=0.0, max=MAX_RPM, description="rotary speed")
+    rpm = system.parameter("rpm", OPERATING_RPM, "rpm", min=0.0, max=MAX_RPM, description="rotary speed")
     return amplitude, rpm, ramp_parameter(system, RAMP), lobes_parameter(system, 1)
 
 

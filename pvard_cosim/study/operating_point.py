@@ -3,7 +3,9 @@ loading the stack of Figures 33-35, and which stiffness and mass its eq. xii mea
 by the ``readings`` stage (:mod:`.readings`), which ranks every choice by the study's claims it
 reproduces and says whether this one comes first."""
 
-PLATES = 0  # inferred: the readings stage shows it reproduces the most of the study's claims
+from ..physics.rig import OPERATING_PLATES
+
+PLATES = OPERATING_PLATES  # inferred: the readings stage shows it reproduces the most of the study's claims
 READING = "stack"
 BASE = {"I": 20, "J": 1, "plates": PLATES, "amplitude": 0.5e-3}
 INFERRED = (f"I = 20, J = 1, {PLATES} plates, eq. xii read with the stack's tangent stiffness and the top mass, rock "

@@ -21,11 +21,18 @@ def _save(fig, path, rect=(0, 0, 1, 1)):
 def spring_panels(table, path, title):
     """One subplot per panel of a :func:`~pvard_cosim.spring_curves.panels_table`: loading solid,
     unloading dashed (only where friction opens a loop), one colour per curve; a panel of the
-    study's friction law shows the energy-consistent curves in black over it."""
+    study's friction law shows the energy-consistent curves in black over it, thin, so that the
+    coloured curve it lies on shows beside it. Fonts sized to be read in a 1280 px page."""
+    with plt.rc_context({"font.size": 13}):
+        return _spring_panels(table, path, title)
+
+
+def _spring_panels(table, path, title):
     panels = list(dict.fromkeys(table["panel"]))
     columns = min(len(panels), 2)
     rows = math.ceil(len(panels) / columns)
-    fig, axes = plt.subplots(rows, columns, figsize=(6.4 * columns, 4.4 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, columns, figsize=(6.4 * columns + (4.6 if columns == 1 else 0), 4.4 * rows + 0.6),
+                             squeeze=False)
     for ax, panel in zip(axes.flat, panels):
         curves = table[table["panel"] == panel]
         laws = set(curves["friction_law"])
@@ -33,22 +40,39 @@ def spring_panels(table, path, title):
         for label, curve in curves.groupby("curve", sort=False):
             overlay = len(laws) > 1 and curve["friction_law"].iloc[0] == 0
             colour = "black" if overlay else next(palette)
-            width = 1.0 if overlay else 1.5
-            ax.plot(curve["deflection_mm"], curve["loading_N"], color=colour, linewidth=width, label=label)
+            width = 0.9 if overlay else 2.6
+            ax.plot(curve["deflection_mm"], curve["loading_N"], color=colour, linewidth=width, label=label,
+                    zorder=3 if overlay else 2)
             if (curve["loading_N"] != curve["unloading_N"]).any():
-                ax.plot(curve["deflection_mm"], curve["unloading_N"], color=colour, linewidth=width, linestyle="--")
+                ax.plot(curve["deflection_mm"], curve["unloading_N"], color=colour, linewidth=width, linestyle="--",
+                        zorder=3 if overlay else 2)
         ax.set_title(panel)
         ax.set_xlabel("stack deflection [mm]")
         ax.set_ylabel("load [N]")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize="small")
-    for ax in list(axes.flat)[len(panels):]:
-        ax.set_visible(False)
+    spare = list(axes.flat)[len(panels):]
+    for ax in spare:
+        ax.axis("off")
+    # one key for every panel, where it covers no curve: a spare panel's place, else below
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    shared = all(ax.get_legend_handles_labels()[1] == labels for ax in list(axes.flat)[:len(panels)])
+    rect = (0, 0, 1, 1)
+    if len(panels) == 1:
+        axes.flat[0].legend(fontsize="medium", loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
+    elif shared and spare:
+        spare[0].legend(handles, labels, loc="center", fontsize="medium", title="curves", frameon=False)
+    elif shared:
+        fig.legend(handles, labels, loc="lower center", ncol=min(3, len(labels)), fontsize="medium", frameon=False)
+        rect = (0, 0.06 * math.ceil(len(labels) / 3) / rows, 1, 1)
+    else:
+        for ax in list(axes.flat)[:len(panels)]:
+            ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.0, 1.0))
     note = "solid: loading, dashed: unloading"
     if table["friction_law"].nunique() > 1:
         note += "; coloured: the study's friction law, black: energy-consistent"
-    fig.suptitle(_wrapped(title, 56 * columns) + "\n" + _wrapped(f"({note})", 64 * columns), fontsize="medium")
-    return _save(fig, path)
+    width = 48 * columns + (36 if columns == 1 else 0)  # characters a title line holds
+    fig.suptitle(_wrapped(title, width) + "\n" + _wrapped(f"({note})", width + 8), fontsize="large")
+    return _save(fig, path, rect=rect)
 
 
 def _wrapped(text, width):
@@ -99,18 +123,21 @@ def time_series(frame, path, title, flat_at=None):
     return _save(fig, path)
 
 
-def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=None):
+def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=None, speeds=()):
     """Top-displacement amplitude against ``x``, one curve per value of ``curves`` (one panel per
     value of ``panels``); flat-stack points marked x, lift-off points o, points where the bit
     force goes tensile (the bit would bounce) v, points that did not settle to a periodic
     response +. Unexcited points (no rotation or no rock motion: no amplitude to speak of) are
     left out. With ``system`` (a name, or True to read it from the table's ``system`` column)
     and x = rpm, each curve's natural frequencies (linearised at static equilibrium) are drawn
-    as dotted lines in its colour."""
+    as dotted lines in its colour. ``speeds``: the rig's rotary speeds, marked on a speed axis.
+    The legend stands beside the axes (it covers no peak) and shows each symbol it names."""
     from .sweep.point import failed
 
+    label, scale = _axis(x)
+    drawn = set()  # the symbols drawn, for the legend
     panel_values = sorted(table[panels].unique()) if panels else [None]
-    fig, axes = plt.subplots(1, len(panel_values), figsize=(6.4 * len(panel_values), 4.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(panel_values), figsize=(6.4 * len(panel_values) + 2.8, 4.6), squeeze=False)
     for ax, panel in zip(axes[0], panel_values):
         part = table if panel is None else table[table[panels] == panel]
         if "error" in part:
@@ -124,34 +151,105 @@ def sweep_figure(table, path, title, curves=None, panels=None, x="rpm", system=N
         groups = part.groupby(curves, sort=True) if curves else [(None, part)]
         for value, rows in groups:
             rows = rows.sort_values(x)
-            line, = ax.plot(rows[x], rows["x_top_amplitude"] * 1e3, "-", label=value_label(curves, value))
+            along = rows[x] * scale
+            line, = ax.plot(along, rows["x_top_amplitude"] * 1e3, "-", label=value_label(curves, value))
             unsettled = ~rows["converged"].astype(bool) if "converged" in rows else None
             bounce = rows["F_bit_min"] < 0 if "F_bit_min" in rows else None
             for marked, marker in ((rows["flat"].astype(bool), "x"), (rows["lift_off"].astype(bool), "o"),
                                    (bounce, "v"), (unsettled, "+")):
                 if marked is not None and marked.any():
-                    ax.plot(rows[x][marked], rows["x_top_amplitude"][marked] * 1e3, marker,
+                    ax.plot(along[marked], rows["x_top_amplitude"][marked] * 1e3, marker,
                             color=line.get_color(), mfc="none", ms=7)
+                    drawn.add(marker)
             if "bistable" in rows:  # never one answer where there are two: the other orbit beside it
                 two = rows["bistable"].fillna(False).astype(bool)
                 for _, row in rows[two].iterrows():
-                    ax.plot([row[x]] * 2, [row["x_top_amplitude"] * 1e3, row["other_amplitude"] * 1e3], ":",
+                    ax.plot([row[x] * scale] * 2, [row["x_top_amplitude"] * 1e3, row["other_amplitude"] * 1e3], ":",
                             color=line.get_color(), lw=0.8)
-                ax.plot(rows[x][two], rows["other_amplitude"][two] * 1e3, "D", color=line.get_color(), mfc="none",
+                ax.plot(along[two], rows["other_amplitude"][two] * 1e3, "D", color=line.get_color(), mfc="none",
                         ms=5)
+                drawn.update("D" if two.any() else "")
             if system and x == "rpm":
                 name = rows["system"].iloc[0] if system is True else system
                 for speed in _modal_speeds(name, rows, rows[x].max()):
                     ax.axvline(speed, color=line.get_color(), ls=":", lw=1)
-        if part[x].min() > 0 and part[x].max() > 50 * part[x].min():  # e.g. 100 to 12 000 rpm
+                    drawn.add(":")
+        # one style for the study's speeds (0-1000 rpm: linear); log only for a span of decades (rigid vs compliant)
+        if part[x].min() > 0 and part[x].max() > 100 * part[x].min():
             ax.set_xscale("log")
-        ax.set_xlabel(_label(x))
-        ax.set_ylabel("top displacement amplitude [mm]")
+        if x == "rpm":
+            _mark_speeds(ax, speeds, part[x].max())
+        ax.set_xlabel(label)
+        ax.set_ylabel("top-mass amplitude [mm]")
         ax.set_title(_wrapped(title if panel is None else f"{title}, {value_label(panels, panel)}", 60))
         ax.grid(alpha=0.3)
-        if curves:
-            ax.legend(fontsize="small", title="x flat, o lift-off, v bit bounce, + unsettled,\n: natural frequency, "
-                      "D the other stable orbit\n(two coexist: the rig's history picks)", title_fontsize="small")
+    _legend_beside(axes[0, -1], drawn | ({"speeds"} if speeds and x == "rpm" else set()))
+    return _save(fig, path)
+
+
+SYMBOLS = {"x": "flat stack", "o": "stack lifts off", "v": "bit bounces (tensile force)", "+": "not settled",
+           "D": "the other stable orbit\n(two coexist: the rig's history picks)", ":": "natural frequency"}
+
+
+def _legend_beside(ax, drawn):
+    """The curves' labels and a key of every symbol in ``drawn``, beside ``ax``."""
+    from matplotlib.lines import Line2D
+
+    handles, labels = ax.get_legend_handles_labels()
+    for symbol, meaning in SYMBOLS.items():
+        if symbol in drawn:
+            handles.append(Line2D([], [], color="gray", ls=":" if symbol == ":" else "", marker=None if symbol == ":"
+                                  else symbol, mfc="none"))
+            labels.append(meaning)
+    if "speeds" in drawn:
+        handles.append(Line2D([], [], color="tab:green", lw=6, alpha=0.25))
+        labels.append("the rig's speeds")
+    if handles:
+        ax.legend(handles, labels, fontsize="small", loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
+
+
+def _mark_speeds(ax, speeds, top):
+    """The rig's rotary speeds (those within the axis) as light bands."""
+    for speed in speeds:
+        if speed <= top:
+            ax.axvline(speed, color="tab:green", lw=6, alpha=0.25, zorder=0)
+
+
+def stack_and_bit(table, path, title, flat_at, speeds=()):
+    """What a driller reads off one curve of a sweep against rotary speed: the stack's compression
+    range between its lift-off (0) and flat (``flat_at`` [m]) limits, and the downhole WOB's range
+    (the bit force) about its value at rest (the table's unexcited run, rpm = 0). Settled runs as
+    bands; a run that did not settle is marked + at its worst, not drawn as a value."""
+    at_rest = table.loc[table["rpm"] == 0, "F_bit_mean"]
+    rows = table[(table["rpm"] > 0)].sort_values("rpm")
+    settled = rows["converged"].astype(bool)
+    fig, (stack, bit) = plt.subplots(1, 2, figsize=(13.5, 4.6))
+    good, bad = rows[settled], rows[~settled]
+    stack.fill_between(good["rpm"], good["delta_stack_min"] * 1e3, good["delta_stack_max"] * 1e3, color="tab:blue",
+                       alpha=0.35, lw=0, label="stack compression, min to max")
+    bit.fill_between(good["rpm"], good["F_bit_min"] * 1e-3, good["F_bit_max"] * 1e-3, color="tab:purple", alpha=0.35,
+                     lw=0, label="downhole WOB (bit force), min to max")
+    bit.plot(good["rpm"], good["F_bit_mean"] * 1e-3, color="tab:purple", lw=1.2, label="its mean")
+    for ax, low, high in ((stack, "delta_stack_min", "delta_stack_max"), (bit, "F_bit_min", "F_bit_max")):
+        scale = 1e3 if ax is stack else 1e-3
+        if len(bad):
+            ax.plot(bad["rpm"], bad[high] * scale, "+", color="black", ms=7, label="not settled (its worst)")
+            ax.plot(bad["rpm"], bad[low] * scale, "+", color="black", ms=7)
+        _mark_speeds(ax, speeds, rows["rpm"].max())
+        ax.set_xlabel(_axis("rpm")[0])
+        ax.grid(alpha=0.3)
+    stack.axhline(flat_at * 1e3, color="tab:red", ls="--", lw=1, label=f"flat ({flat_at * 1e3:.1f} mm)")
+    stack.axhline(0.0, color="tab:orange", ls="--", lw=1, label="lift-off (0)")
+    for force in at_rest.iloc[:1]:  # the weight above the bit: the suspended WOB and the tool and string below it
+        bit.axhline(force * 1e-3, color="black", ls=":", lw=1, label=f"at rest ({force * 1e-3:.3g} kN)")
+    bit.axhline(0.0, color="tab:red", ls="--", lw=1, label="bit bounce (0)")
+    stack.set_ylabel("stack compression [mm]")
+    bit.set_ylabel("bit force [kN]")
+    stack.set_title("the stack against its limits", fontsize="medium")
+    bit.set_title("dynamic downhole WOB", fontsize="medium")
+    for ax in (stack, bit):
+        _legend_beside(ax, {"speeds"} if speeds else set())
+    fig.suptitle(_wrapped(title, 110))
     return _save(fig, path)
 
 
@@ -168,35 +266,41 @@ def _modal_speeds(system, rows, top):
     return list(speeds[speeds <= top])
 
 
-UNITS = {"rpm": "1/min", "wob": "N", "amplitude": "m", "zeta": "-", "plates": "-", "I": "-", "J": "-", "spring": "-"}
+AXES = {"rpm": ("rotary speed [rpm]", 1.0), "wob": ("static weight on bit [kN]", 1e-3),
+        "amplitude": ("rock amplitude a [mm]", 1e3), "zeta": ("rubber damping ratio zeta [1]", 1.0)}
 
 
-def _label(name):
-    return f"{name} [{UNITS[name]}]" if name in UNITS else name
+def _axis(name):
+    """(label, factor from SI) of a parameter's axis, in the unit a person reads."""
+    return AXES.get(name, (f"{name} [1]" if name in ("plates", "I", "J", "spring") else name, 1.0))
 
 
-def operating_map(table, path, system, x, y, ridge=None):
+def operating_map(table, path, title, x, y, ridge=None, speeds=()):
     """Each point coloured by what happens there, worst first: a failed run, two stable orbits
     (which one the rig shows depends on its history), flat stack, beyond the
     tool's travel, bit bounce (negative bit force), stack lift-off, a limited fatigue life (below
     the standard's 2e6-cycle long-life line), or none of these. ``ridge``: (x, y) pairs of the
-    natural frequency, drawn as a line."""
+    natural frequency, drawn as a line; ``speeds``: the rig's, marked."""
     from .sweep.operating_map import OUTCOMES, outcomes
 
+    (x_label, x_scale), (y_label, y_scale) = _axis(x), _axis(y)
     colours = ["tab:gray", "black", "tab:orange", "tab:red", "tab:purple", "tab:blue", "tab:olive", "tab:brown",
                "tab:green"]
     labels = outcomes(table)
-    fig, ax = plt.subplots(figsize=(7, 5))
+    fig, ax = plt.subplots(figsize=(8.8, 5))
     for name, colour in zip(OUTCOMES, colours):
         chosen = table[labels == name]
         if len(chosen):
-            ax.scatter(chosen[x], chosen[y], c=colour, s=60, marker="s", label=name)
+            ax.scatter(chosen[x] * x_scale, chosen[y] * y_scale, c=colour, s=60, marker="s", label=name)
     if ridge:
-        ax.plot(*zip(*ridge), "k:", lw=1, label="natural frequency")
-    ax.set_xlabel(_label(x))
-    ax.set_ylabel(_label(y))
-    ax.set_title(f"{system}: operating map")
-    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.0, 1.0))
+        along, across = zip(*ridge)
+        ax.plot([v * x_scale for v in along], [v * y_scale for v in across], "k:", lw=1, label="natural frequency")
+    if x == "rpm":
+        _mark_speeds(ax, speeds, table[x].max())
+    ax.set_xlabel(x_label)
+    ax.set_ylabel(y_label)
+    ax.set_title(_wrapped(title, 55))
+    _legend_beside(ax, {"speeds"} if speeds and x == "rpm" else set())
     return _save(fig, path)
 
 
@@ -232,20 +336,23 @@ def advice_figure(table, path, names, title, top=6):
     return _save(fig, path, rect=(0, 0.12, 1, 1))
 
 
-def response_figure(table, path, title):
+def response_figure(table, path, title, speeds=()):
     """A :func:`~pvard_cosim.orbits.frequency_response`: the top-displacement amplitude of every
     orbit against rotary speed, stable branches solid, unstable dashed, folds marked (triangles),
     and the jumps of a rig ramping its speed up (red) and down (blue) as arrows; lift-off (o) and
-    flat (x) orbits marked."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    flat (x) orbits marked; ``speeds``: the rig's, marked."""
+    fig, ax = plt.subplots(figsize=(8.5, 4.8))
+    drawn = set()
     for segment in table.attrs["segments"]:
         stable = segment["stable"]
         ax.plot(segment["rpm"], [a * 1e3 for a in segment["x_top_amplitude"]], "-" if stable else "--",
                 color="black", lw=1.6 if stable else 1.2, zorder=3)
     for flag, marker in (("lift_off", "o"), ("flat", "x")):
         marked = table[table[flag].astype(bool)]
-        ax.plot(marked["rpm"], marked["x_top_amplitude"] * 1e3, marker, color="tab:gray", mfc="none", ms=3,
-                lw=0, alpha=0.6, zorder=2)
+        if len(marked):
+            ax.plot(marked["rpm"], marked["x_top_amplitude"] * 1e3, marker, color="tab:gray", mfc="none", ms=3,
+                    lw=0, alpha=0.6, zorder=2)
+            drawn.add(marker)
     folds = table.attrs.get("folds")
     if folds is not None and len(folds):
         ax.plot(folds["rpm"], folds["x_top_amplitude"] * 1e3, "^", color="tab:orange", ms=8, lw=0, label="fold")
@@ -262,9 +369,10 @@ def response_figure(table, path, title):
         ax.plot([], [], color=colour, label=f"rig ramping {name}: jump")
     ax.plot([], [], "-", color="black", label="stable")
     ax.plot([], [], "--", color="black", lw=1.0, label="unstable")
-    ax.set_xlabel(_label("rpm"))
-    ax.set_ylabel("top displacement amplitude [mm]")
-    ax.set_title(_wrapped(title, 70))
+    _mark_speeds(ax, speeds, ax.get_xlim()[1])
+    ax.set_xlabel(_axis("rpm")[0])
+    ax.set_ylabel("top-mass amplitude [mm]")
+    ax.set_title(_wrapped(title, 60))
     ax.grid(alpha=0.3)
-    ax.legend(fontsize="small", title="o lift-off, x flat", title_fontsize="small")
+    _legend_beside(ax, drawn | ({"speeds"} if speeds else set()))
     return _save(fig, path)

@@ -104,3 +104,81 @@ def test_the_fmpy_line_as_written_writes_its_rows(page, tmp_path):
                    check=True, capture_output=True)
     rows = (tmp_path / out).read_text().splitlines()
     assert rows[0] == '"time","x_top","delta_stack","F_bit"' and len(rows) > 100
+
+
+# --- numbers the pages quote come from runs: the main job's report, a command's output --------
+
+def report_tables(path=ROOT / "docs" / "study" / "summary.md"):
+    """{heading: (header cells, rows of cells)} of the first table under each ## heading of the
+    main job's committed report."""
+    tables, heading = {}, None
+    for line in path.read_text().splitlines():
+        if line.startswith("## "):
+            heading = line[3:]
+        elif line.startswith("|") and heading and not line.startswith("|---"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            header, rows = tables.setdefault(heading, (cells, []))
+            if cells is not header:
+                rows.append(cells)
+    return tables
+
+
+def cell(tables, heading, key, column):
+    """The report's cell in ``column`` of the row whose first cells are ``key``."""
+    header, rows = tables[heading]
+    (row,) = [r for r in rows if tuple(r[:len(key)]) == key]
+    return row[header.index(column)]
+
+
+PEAK, AT, NATURAL = "peak amplitude [mm]", "resonance [rpm]", "natural frequency [rpm]"
+F33, F34, F35, F36 = ("Figure 33: damping ratio", "Figure 34: excitation amplitude", "Figure 35: spring stacking",
+                      "Figure 36: weight on bit")
+# (page, its text with {} where it quotes the report, the cells quoted: (heading, row key, column))
+QUOTES = [
+    ("docs/results.md", "the peak falls from {} mm (ζ = 0.05) through {}, {}, {}, {} to {} mm (ζ = 1)",
+     [(F33, (z,), PEAK) for z in ("0.05", "0.1", "0.15", "0.3", "0.5", "1")]),
+    ("docs/results.md", "({}, {}, {}, {} rpm from ζ = 0.1 to 0.5, {} at ζ = 1",
+     [(F33, (z,), AT) for z in ("0.1", "0.15", "0.3", "0.5", "1")]),
+    ("docs/results.md", "is the curve's peak, {} mm at {} rpm", [(F33, ("0.05",), PEAK), (F33, ("0.05",), AT)]),
+    ("README.md", "the upper one its peak, {} mm at {} rpm", [(F33, ("0.05",), PEAK), (F33, ("0.05",), AT)]),
+    ("README.md", "a little below it ({} rpm at ζ = 0.15)", [(F33, ("0.15",), AT)]),
+    ("docs/results.md", "at {} rpm ({} and {} mm peaks)", [(F34, ("0.1",), AT), (F34, ("0.1",), PEAK),
+                                                        (F34, ("0.5",), PEAK)]),
+    ("docs/results.md", "({} mm at {} rpm; {} mm at {} rpm for 1.4 mm; {} mm at {} rpm for 1.8 mm)",
+     [(F34, (a,), c) for a in ("1", "1.4", "1.8") for c in (PEAK, AT)]),
+    ("docs/results.md", "J = 1: peaks at {} / {} / {} rpm for I = 15 / 20 / 25 (linearised {} / {} / {})",
+     [(F35, ("1", i), AT) for i in ("15", "20", "25")] + [(F35, ("1", i), NATURAL) for i in ("15", "20", "25")]),
+    ("docs/results.md", "J = 2: {} / {} / {} rpm (linearised {} / {} / {})",
+     [(F35, ("2", i), AT) for i in ("15", "20", "25")] + [(F35, ("2", i), NATURAL) for i in ("15", "20", "25")]),
+    ("docs/results.md", "peaks at {} / {} / {} / {} rpm for 0 / 2 / 4 / 6 plates (linearised {} / {} / {} / {})",
+     [(F36, (p,), AT) for p in ("0", "2", "4", "6")] + [(F36, (p,), NATURAL) for p in ("0", "2", "4", "6")]),
+]
+
+
+@pytest.mark.parametrize("page, text, cells", QUOTES, ids=[f"{p}:{t[:40]}" for p, t, _ in QUOTES])
+def test_a_number_a_page_quotes_is_the_main_jobs(page, text, cells):
+    tables = report_tables()
+    quoted = text.format(*(cell(tables, *c) for c in cells))
+    assert quoted in " ".join((ROOT / page).read_text().split()), f"{page} no longer says: {quoted}"
+
+
+def numbers(text):
+    return [float(v) for v in re.findall(r"-?\d+\.\d+", text)]
+
+
+@pytest.mark.slow
+def test_the_orbits_page_shows_what_its_command_prints(tmp_path):
+    # the page's block is the command's output; rerun, each number within two units of its last
+    # printed digit (the integrator's last bits may differ between machines)
+    page = (ROOT / "docs" / "orbits.md").read_text()
+    block = re.search(r"```sh\n(pvard-cosim response [^\n]+)\n((?:# [^\n]*\n)+)```", page)
+    done = subprocess.run([sys.executable, "-m", "pvard_cosim", *block[1].split()[1:], "--out", str(tmp_path)],
+                          capture_output=True, text=True, check=True)
+    shown = [line[2:] for line in block[2].splitlines()]
+    printed = done.stdout.splitlines()[:len(shown)]  # then its cost and the files it wrote
+    assert [re.sub(r"\d", "0", s) for s in shown] == [re.sub(r"\d", "0", p) for p in printed]
+    for want, got in zip(shown, printed):
+        np_want, np_got = numbers(want), numbers(got)
+        for a, b in zip(np_want, np_got):
+            digits = len(f"{a}".split(".")[1])
+            assert abs(a - b) <= 2 * 10 ** -digits, (want, got)

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 from ..errors import PvardWarning
 from ..physics import SPRINGS
-from ..physics.rig import LDS_RUBBERS, LDS_STACK_SPACE, SDS_RUBBERS
+from ..physics.rig import LDS_RUBBERS, LDS_STACK_SPACE, SDS_RUBBERS, SDS_SPEEDS
 from ..physics.stack import stack_length
 
 # The rubbers' damping ratios a setting takes: the study's range runs from neoprene's 0.05 (its
@@ -31,7 +31,6 @@ SDS_PLATES = tuple(range(0, 7))
 # carries at half its flat load (spring #4, J = 3: 62 kN flat); 0-100 kN is what the cylinders give.
 LDS_WOB = (5e3, 10e3, 20e3, 40e3)
 LDS_RPM = (1.0, 1000.0)
-SDS_SPEEDS = (300.0, 600.0)
 
 
 class RigWarning(PvardWarning):

@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from ..parameters import plain
+from ..support.labels import value_label
 from .index import broken
 
 RANKS = {"recommended": 0, "survives": 1, "bounded": 2, "not judged": 3, "rejected": 4, "nominal": 1}
@@ -116,7 +117,7 @@ def setting_in_parts(rig, row, names, fixed):
     rubbers = (f"{rig.rubbers} rubbers of b = {row['rubber_damping']:.0f} N s/m each in series "
                f"(zeta = {row['zeta']:g})")
     extra = [n for n in names if n not in ("I", "J", "plates", "wob", "zeta", "spring")]
-    others = "".join(f", {n} = {plain(row[n]):g}" for n in extra)
+    others = "".join(f", {value_label(n, plain(row[n]))}" for n in extra)
     speed = "" if fixed else f", at {row['rpm']:g} rpm"
     return f"{discs}), {load}, {rubbers}{others}{speed}"
 

@@ -106,6 +106,14 @@ def departures(system, parameters):
     return f"{system} at its defaults (the study's operating point) but {was}"
 
 
+def rig_speeds(system):
+    """The few rotary speeds the rig of ``system`` runs (the SDS's, with or without the tool), to
+    mark on its speed axes; none for the LDS, which runs a range."""
+    from ..physics.rig import SDS_SPEEDS
+
+    return SDS_SPEEDS if system in ("CompliantSDS", "RigidSDS") else ()
+
+
 def steady_summary(frame, system, parameters):
     """One line on a run of a built-in system: its steady state (the top mass's amplitude, the
     stack's range against its lift-off and flat limits, the bit force's range) or why the run
@@ -162,5 +170,5 @@ def replacement_tag(replace):
 
 
 __all__ = ["MADE", "writable_folder", "writable_file", "unmake", "write_csv", "write_text", "departures",
-           "steady_summary", "response_summary",
+           "rig_speeds", "steady_summary", "response_summary",
            "box_text", "replacement_tag"]

@@ -12,8 +12,8 @@ from ..parameters import check_time
 from ..physics import DiscSpring, spring
 from ..physics.units import length
 from ..support.labels import setting_text
-from .output import (box_text, departures, replacement_tag, response_summary, steady_summary, writable_file,
-                     writable_folder, write_csv, write_text)
+from .output import (box_text, departures, replacement_tag, response_summary, rig_speeds, steady_summary,
+                     writable_file, writable_folder, write_csv, write_text)
 from .parser import FRICTION_LAW_NAMES
 
 DEFAULT_STOP_TIME = 5.0  # s, of a system's run
@@ -174,7 +174,7 @@ def cmd_sweep(args):
     x = next((n for n in ["rpm", *config["grid"]] if n in config["grid"] and n not in (config["curves"], config["panels"])),
              next(iter(config["grid"])))
     print(plots.sweep_figure(pd.concat(tables, ignore_index=True), out / f"{name}.png", f"{' vs '.join(systems)} ({name})",
-                             config["curves"], config["panels"], x=x, system=True))
+                             config["curves"], config["panels"], x=x, system=True, speeds=rig_speeds(systems[0])))
 
 
 def cmd_modes(args):
@@ -194,13 +194,16 @@ def cmd_map(args):
         raise ValueError(f"--x and --y are both {args.x}: a map needs two parameters")
     out = writable_folder(args.out)
     name = "_".join(["map", args.system, args.x, args.y] + [f"{n}={v:g}" for n, v in args.set or []])
+    print(departures(args.system, dict(args.set or [])))
     try:
         table = operating_map(args.system, args.x, args.y, tuple(args.x_range), tuple(args.y_range), args.points,
                               dict(args.set or []), args.master, args.step, args.scheduler, out / f"{name}.csv")
     except ValueError as error:  # a range's end, named by its option
         raise ValueError(str(error).replace("x range", "--x-range", 1).replace("y range", "--y-range", 1)) from None
     print(out / f"{name}.csv")
-    print(plots.operating_map(table, out / f"{name}.png", args.system, args.x, args.y, table.attrs["ridge"]))
+    title = f"{args.system} operating map{', ' + setting_text(dict(args.set)) if args.set else ' at its defaults'}"
+    print(plots.operating_map(table, out / f"{name}.png", title, args.x, args.y, table.attrs["ridge"],
+                              speeds=rig_speeds(args.system)))
 
 
 def cmd_response(args):
@@ -210,6 +213,7 @@ def cmd_response(args):
 
     parameters = dict(args.set or [])
     out = writable_folder(args.out)
+    print(departures(args.system, parameters))
     table = frequency_response(args.system, rpm=tuple(args.rpm), parameters=parameters, engine=args.engine)
     name = "_".join(["response", args.system] + [f"{n}={v:g}" for n, v in args.set or []])
     table.to_csv(out / f"{name}.csv", index=False)
@@ -224,7 +228,7 @@ def cmd_response(args):
     print(out / f"{name}.csv")
     setting = setting_text(parameters)
     print(plots.response_figure(table, out / f"{name}.png", f"{args.system}{', ' + setting if setting else ''}: "
-                                f"periodic orbits, {args.rpm[0]:g}-{args.rpm[1]:g} rpm"))
+                                f"periodic orbits, {args.rpm[0]:g}-{args.rpm[1]:g} rpm", speeds=rig_speeds(args.system)))
 
 
 def cmd_advise(args):

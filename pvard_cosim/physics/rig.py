@@ -27,13 +27,15 @@ MAX_RPM = 20000.0
 RAMP = 1.0
 MAX_LOBES = 12  # rock excitations per revolution a model accepts (1 in the study; a bit's cutters)
 
+SDS_SPEEDS = (300.0, 600.0)  # the SDS "only has two rotary speeds" (start of chapter 6)
+
 # The SDS operating point every entry starts from (the FMUs' defaults, the CLI, the API, the
 # report): the study's Figures 33-35 stack (I = 20, J = 1) loaded by no suspended plate, as the
 # study's claims imply (the main job's readings stage ranks plates 0-4 by the claims each
-# reproduces: docs/study.md), at 300 rpm, the lower of the SDS's two speeds (chapter 6). The LDS,
-# which runs any speed, starts at the same speed.
+# reproduces: docs/study.md), at the lower of the SDS's two speeds. The LDS, which runs any speed,
+# starts at the same speed.
 OPERATING_PLATES = 0
-OPERATING_RPM = 300.0
+OPERATING_RPM = SDS_SPEEDS[0]
 
 WOB_INTERCEPT = 0.8313 * KN  # mechanism, drill motor and swivel [N] (chapter 4.2.1)
 WOB_PER_PLATE = 0.1487 * KN  # one suspended plate [N]

@@ -1,6 +1,8 @@
 """The advice stage: each rig's tool settings at its own speeds over its own parts, judged at the
 rig's tolerances (:func:`pvard_cosim.advisor.advise`)."""
 
+from ..support.labels import setting_text
+
 # --quick: one setting pair per rig, to try the machinery
 QUICK_SEARCH = {"CompliantSDS": {"I": [20], "J": [1, 2], "plates": [0], "zeta": [0.15]},
                 "CompliantLDS": {"spring": [2], "I": [20], "J": [1], "wob": [5e3], "zeta": [0.15]}}
@@ -41,7 +43,7 @@ def advice(context, report):
         for _, row in table.drop_duplicates(names + ["rpm"]).head(TOP).iterrows():
             life = ("long life" if row["box_long_life"] is True else
                     f"{row['box_hours']:.3g} h" if row["box_hours"] == row["box_hours"] else "not judged")
-            rows.append([rig.name, row["verdict"], ", ".join(f"{n} = {row[n]:g}" for n in names), f"{row['rpm']:.0f}",
+            rows.append([rig.name, row["verdict"], setting_text({n: row[n] for n in names}), f"{row['rpm']:.0f}",
                          f"{row['rubber_damping']:.0f}", f"{row['stack_height']:.1f}", f"{row['index']:.3f}",
                          _worst(row), life, str(row["why"] or "")])
     report.table(["rig", "verdict", "setting", "rpm", "rubber b [N s/m]", "stack [mm]", "index", "worst index",

@@ -8,6 +8,8 @@ from functools import lru_cache
 from pathlib import Path
 
 from .. import spring_curves
+from ..physics.rig import SDS_SPEEDS
+from ..support.labels import column_label, setting_text, shown
 from ..sweep.bistable import FollowedCurves
 from .operating_point import BASE, PLATES
 
@@ -75,9 +77,10 @@ def figure(number):
         spec, config = FIGURES[number], configuration(number)
         table = figure_table(context, number)
         png = plots.sweep_figure(table, context.out / f"figure{number}.png", f"Figure {number}: {spec['caption']}",
-                                 config["curves"], config["panels"], system=SYSTEM)
+                                 config["curves"], config["panels"], system=SYSTEM, speeds=SDS_SPEEDS)
         report.figure(context.relative(png), f"Figure {number}: {spec['caption']}; x a flat stack, o a lift-off, "
-                      "D the other stable orbit where the curve folds, dotted the natural frequency",
+                      "D the other stable orbit where the curve folds, dotted the natural frequency, green the SDS's "
+                      "speeds",
                       f"figure{number}.csv")
         report.text(f"{len(table)} points co-simulated from the four component FMUs ({MASTER} master, at most "
                     f"{master_class(MASTER).default_step * 1e3:g} ms, {SAMPLES} samples per revolution or "
@@ -86,13 +89,32 @@ def figure(number):
                     "continuation for every stable orbit. A curve's resonance and peak are its largest stable orbit: "
                     "a settled run or a branch the continuation followed (a run that did not settle is no value).")
         names = [n for n in (config["panels"], config["curves"]) if n]
-        report.table([*names, "natural frequency [rpm]", "resonance [rpm]", "peak amplitude [mm]",
+        if number == 33:
+            limits(context, report, table)
+        report.table([*map(column_label, names), "natural frequency [rpm]", "resonance [rpm]", "peak amplitude [mm]",
                       "stack flat at [rpm]", "lifts off at [rpm]", "two stable orbits between [rpm]", "periodic",
                       "failed"], [cells for _, cells in curve_rows(table, names)])
     return stage
 
 
 figure33, figure34, figure35, figure36 = (figure(n) for n in FIGURES)
+
+
+def limits(context, report, table, zeta=0.15):
+    """Figure 33's curve at the study's configuration as a driller reads it: the stack against its
+    flat and lift-off limits, the downhole WOB's swing, against speed."""
+    from .. import plots
+    from ..travel import strokes_of
+
+    curve = table[table["zeta"] == zeta]
+    if curve.empty:
+        return
+    flat_at = strokes_of(SYSTEM, {**BASE, "zeta": zeta})[0]
+    png = plots.stack_and_bit(curve, context.out / "figure33_limits.png", f"Figure 33's zeta = {zeta:g} curve "
+                              f"(I = 20, J = 1, {PLATES} plates, a = 0.5 mm): the stack and the bit against speed",
+                              flat_at, speeds=SDS_SPEEDS)
+    report.figure(context.relative(png), f"The stack's compression against its lift-off and flat ({flat_at * 1e3:.1f} "
+                  "mm) limits, and the downhole WOB's swing, at the study's configuration", "figure33.csv")
 
 
 def curve_rows(table, names):
@@ -113,7 +135,7 @@ def curve_rows(table, names):
         folds = sorted(x["rpm"] for x in found.get("folds", []) if x["kind"] == "fold")
         band = " and ".join(f"{r:.1f}" for r in folds) or "none"
         rows.append((top[0] if top else math.nan,
-                     [*(f"{v:g}" for v in values), f"{natural:.0f}", f"{top[1]:.1f}" if top else "none settled",
+                     [*(shown(n, v) for n, v in zip(names, values)), f"{natural:.0f}", f"{top[1]:.1f}" if top else "none settled",
                       f"{top[0] * 1e3:.2f}" if top else "-", _speeds(group, "flat"), _speeds(group, "lift_off"), band,
                       f"{int(group['converged'].sum())}/{len(group)}", str(int(sweep.failed(group).sum()))]))
     return rows
@@ -148,7 +170,8 @@ def rigid_vs_compliant(context, report):
                      f"{top['F_bit_min'] / 1e3:.3g} to {top['F_bit_max'] / 1e3:.3g}" if top is not None else "-",
                      f"{_at(table, max(speeds)) * 1e3:.3g}"])
     png = plots.sweep_figure(pd.concat(tables, ignore_index=True), context.out / "rigid_vs_compliant.png",
-                             f"Rigid vs compliant string ({PLATES} plates, a = 0.5 mm)", "system", system=True)
+                             f"Rigid vs compliant string ({PLATES} plates, a = 0.5 mm)", "system", system=True,
+                             speeds=SDS_SPEEDS)
     report.figure(context.relative(png), f"Top-mass amplitude against rotary speed, the rigid string and the same "
                   f"string with the p-VARD tool (I = 20, J = 1), both at {PLATES} plates",
                   "rigid_vs_compliant_RigidSDS.csv")
@@ -180,12 +203,12 @@ def responses(context, report):
             if not folds:
                 continue
             setting = json.loads(token) if token.startswith("{") else {}
-            label = ", ".join(f"{n} = {v:g}" for n, v in setting.items() if n != "rpm")
+            label = setting_text({n: v for n, v in setting.items() if n != "rpm"})
             name = "response_figure{}_{}".format(number, "_".join(f"{n}={v:g}" for n, v in setting.items()))
             table = pd.DataFrame({"rpm": [], "x_top_amplitude": [], "lift_off": [], "flat": []})
             table.attrs.update(segments=found["segments"], folds=pd.DataFrame(found["folds"]))
             png = plots.response_figure(table, context.out / "responses" / f"{name}.png",
-                                        f"Figure {number}, {label}: every periodic orbit")
+                                        f"Figure {number}, {label}: every periodic orbit", speeds=SDS_SPEEDS)
             upper = max(max(s["x_top_amplitude"]) for s in found["segments"] if s["stable"])
             jumps = {1: f"at {folds[0]:.1f} rpm one way (one fold found: a branch ended, see the figure)",
                      2: f"up: at {folds[-1]:.1f} rpm; down: at {folds[0]:.1f} rpm"}.get(len(folds),

@@ -3,6 +3,7 @@ stroke or lose the bit, over speed and amplitude or weight on bit."""
 
 from ..physics import spring
 from ..physics.stack import SpringStack
+from ..physics.rig import SDS_SPEEDS
 from .operating_point import PLATES
 
 # The LDS maps: each Table 6 spring at the longest stack the 5 in space holds of I = 20 (spring
@@ -29,8 +30,11 @@ def maps(context, report):
         table = operating_map(system, "rpm", y, x_range, y_range, points, base, scheduler=context.scheduler,
                               store=context.out / "maps" / f"{name}.csv", progress=context.progress,
                               bistable=not context.quick, follow=False)
-        png = plots.operating_map(table, context.out / "maps" / f"{name}.png", system, "rpm", y, table.attrs["ridge"])
-        report.figure(context.relative(png), f"Operating map, {label}: rpm x {y}", f"maps/{name}.csv")
+        speeds = SDS_SPEEDS if system == "CompliantSDS" else ()
+        png = plots.operating_map(table, context.out / "maps" / f"{name}.png", f"Operating map, {label}", "rpm", y,
+                                  table.attrs["ridge"], speeds=speeds)
+        report.figure(context.relative(png), f"Operating map, {label}: rotary speed x "
+                      f"{'rock amplitude' if y == 'amplitude' else 'static WOB'}", f"maps/{name}.csv")
         found = outcomes(table)
         ridge = [rpm for rpm, _ in table.attrs["ridge"]]
         rows.append([label, f"{min(ridge):.0f}-{max(ridge):.0f}",

@@ -10,8 +10,8 @@ def value_label(name, value):
         return None
     if isinstance(value, str):
         return value
-    symbol, scale, unit = SHOWN_IN.get(name, (name, 1.0, ""))
-    return f"{symbol} = {value * scale:g}{' ' + unit if unit else ''}"
+    unit = SHOWN_IN.get(name, (name, 1.0, ""))[2]
+    return f"{SHOWN_IN.get(name, (name,))[0]} = {shown(name, value)}{' ' + unit if unit else ''}"
 
 
 def setting_text(values):
@@ -27,3 +27,14 @@ def mm(metres, digits=3):
 def kn(newtons, digits=3):
     """A force [N] as a person reads it: ``1.27 kN``."""
     return f"{newtons * 1e-3:.{digits}g} kN"
+
+
+def column_label(name):
+    """A table column of a parameter, headed in the unit a person reads (``a [mm]``)."""
+    symbol, _, unit = SHOWN_IN.get(name, (name, 1.0, ""))
+    return f"{symbol} [{unit}]" if unit else name
+
+
+def shown(name, value):
+    """A parameter's value in the unit :func:`column_label` heads it with."""
+    return f"{value * SHOWN_IN.get(name, (name, 1.0, ''))[1]:g}"

@@ -35,10 +35,10 @@ DRIVER = textwrap.dedent("""
 """)
 
 
-# amplitude 2 mm at 200 rpm flattens the SDS stack (the study's flat-stack case)
+# amplitude 2 mm at 200 rpm flattens the SDS stack with 2 plates (validation's flat-stack case)
 @pytest.mark.skipif(libasan() is None, reason="gcc's libasan is not installed")
-@pytest.mark.parametrize("name, extra", [("CompliantSDS", {"amplitude": 2e-3}), ("CompliantLDS", {"spring": 3}),
-                                         ("RigidSDS", {})])
+@pytest.mark.parametrize("name, extra", [("CompliantSDS", {"plates": 2, "rpm": 200.0, "amplitude": 2e-3}),
+                                         ("CompliantLDS", {"spring": 3}), ("RigidSDS", {})])
 def test_system_fmu_is_sanitizer_clean(name, extra, tmp_path):
     path = build(ALL[name], tmp_path, cross=False, extra_cflags=SANITIZE)
     env = {**os.environ, "LD_PRELOAD": libasan(), "ASAN_OPTIONS": "detect_leaks=0:abort_on_error=0",
@@ -57,11 +57,12 @@ MASTERS_DRIVER = textwrap.dedent("""
     from pvard_cosim.master.instances import FMUError
     for system in ("CompliantSDS", "RigidSDS", "CompliantLDS"):
         cosimulate(system, stop_time=0.3)
-    cosimulate("CompliantSDS", stop_time=0.5, parameters={"amplitude": 2e-3})  # rollback, Jacobians
+    FLAT = {"plates": 2, "rpm": 200.0, "amplitude": 2e-3}  # the stack goes flat at the crests
+    cosimulate("CompliantSDS", stop_time=0.5, parameters=FLAT)  # rollback, Jacobians
     for master in ("jacobi", "gauss-seidel"):
         cosimulate("CompliantSDS", master=master, step=1e-3, stop_time=0.3, extrapolation="derivative")
-    for refused in (dict(master="jacobi", step=1e-3, stop_time=3.0, parameters={"amplitude": 2e-3}),
-                    dict(master="jacobi", step=2e-3, stop_time=3.0, parameters={"amplitude": 2e-3})):
+    for refused in (dict(master="jacobi", step=1e-3, stop_time=3.0, parameters=FLAT),
+                    dict(master="jacobi", step=2e-3, stop_time=3.0, parameters=FLAT)):
         try:
             cosimulate("CompliantSDS", **refused)
         except (Diverged, FMUError):

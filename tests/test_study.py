@@ -262,3 +262,43 @@ def test_a_stopped_study_resumes_and_only_runs_what_is_asked(study):
     assert rows["figure34"][1] == "this run" and rows["advice"] == ("-", "not run")
     assert len(pd.read_csv(study / "figure34.csv")) == stored
     assert f"`pvard-cosim study --out {study} --rpm-step 300 --quick --only advice` runs it" in summary
+
+
+@pytest.mark.slow
+def test_every_column_the_study_writes_is_in_the_data_dictionary(study):
+    from pvard_cosim.columns import COLUMNS, GROUPS
+    from pvard_cosim.study.data import columns_of
+
+    assert set(columns_of(study)) <= set(COLUMNS)
+    grouped = [n for names in GROUPS.values() for n in names]
+    assert sorted(grouped) == sorted(COLUMNS)  # each column on the page once
+    assert "not in the data dictionary" not in (study / "summary.md").read_text()
+
+
+def test_the_data_page_is_the_dictionary():
+    from pathlib import Path
+
+    from pvard_cosim.columns import page
+
+    assert (Path(__file__).parents[1] / "docs" / "data.md").read_text() == page()
+
+
+def test_the_studys_estimate_follows_this_machines_pace():
+    from pvard_cosim.study.estimate import PACE_AFTER, Estimate
+
+    estimate = Estimate(["figure34", "advice"], quick=False)
+    measured = dict(estimate.expected)
+    assert estimate.left() == pytest.approx(sum(measured.values()))
+    estimate.after("figure34", 2 * measured["figure34"])  # this machine ran it at half the measured speed
+    pace = 2.0 if measured["figure34"] >= PACE_AFTER else 1.0
+    assert estimate.left() == pytest.approx(pace * measured["advice"])
+
+
+def test_a_bar_with_nothing_left_to_do_is_not_drawn():
+    from pvard_cosim.support.progress import bar
+
+    assert bar(162, 162, "stage 8 of 11: validation").disable  # a resumed store: no "100% 162/162"
+    assert bar(0, 0, "stage 9 of 11: readings").disable        # no "0point"
+    shown = bar(3, 0, "stage 9 of 11: readings")
+    assert not shown.disable and not shown.leave               # under the study: removed once done
+    shown.close()

@@ -20,6 +20,7 @@ from .. import __version__
 from ..report import Report
 from ..support.files import write_text
 from .context import Context
+from .estimate import Estimate, duration
 
 
 @dataclass(frozen=True)
@@ -73,26 +74,36 @@ def run(out, rpm_step=RPM_STEP, scheduler=None, only=None, quick=False, command=
     out.mkdir(parents=True, exist_ok=True)
     settings = {"version": __version__, "rpm_step": rpm_step, "quick": quick}
     done = {}
+    to_run = [s.name for s in chosen if _load(out, s, _key(s, settings, {n: True for n in s.after})) is None]
+    estimate = Estimate(to_run, quick)
+    if progress and to_run:
+        print(f"study: {len(to_run)} of {len(STAGES)} stages to run, about {duration(estimate.at_start)} "
+              f"(their measured times on 2 cores{', quick' if quick else ''}; corrected by this machine's pace as "
+              "they finish)", file=sys.stderr)
+    began = time.perf_counter()
     for k, stage in enumerate(STAGES, 1):
         # a stage that reads others' data is redone when more of them are done
-        key = {**settings, "after": [n for n in stage.after if done[n]]} if stage.after else dict(settings)
-        if stage.revision > 1:
-            key["revision"] = stage.revision
+        key = _key(stage, settings, done)
         saved = _load(out, stage, key)
         if stage in chosen and saved is None:
             label = f"stage {k} of {len(STAGES)}: {stage.name}" if progress else False
             if progress:
-                print(f"{label}: {stage.title}", file=sys.stderr)
+                print(f"{label}: {stage.title} ({estimate.before(stage.name)})", file=sys.stderr)
             part = Report(stage.title)
             started = time.perf_counter()
             stage.run(Context(out, scheduler, rpm_step, quick, label), part)
             saved = {"settings": key, "seconds": time.perf_counter() - started, "blocks": part.blocks,
                      "when": "this run"}
             _save(out, stage, saved)
+            estimate.after(stage.name, saved["seconds"])
         done[stage.name] = saved
+    if progress and to_run:
+        print(f"study: {len(to_run)} stages run in {duration(time.perf_counter() - began)} (estimated "
+              f"{duration(estimate.at_start)} at the start)", file=sys.stderr)
     again = " ".join([f"--rpm-step {rpm_step}"] + (["--quick"] if quick else []))
     rerun = f"pvard-cosim study --out {out} {again} --only"
     from .claims import claims  # the models and pandas: loaded by the report, not by listing the stages
+    from .data import data
     from .opening import settings_to_use, what_was_simulated
 
     report = Report("pvard-cosim study report")
@@ -110,7 +121,7 @@ def run(out, rpm_step=RPM_STEP, scheduler=None, only=None, quick=False, command=
         else:  # its recommendations opened the report
             report.blocks += [tuple(block) for block in done[stage.name]["blocks"] if block[0] != "answer"]
     report.heading("Data")
-    report.files(sorted(p.relative_to(out) for p in out.rglob("*.csv")))
+    data(report, out)
     _what_was_run(report, out, rpm_step, scheduler, quick, command, done)
     return report.write(out)
 
@@ -130,6 +141,15 @@ def _what_was_run(report, out, rpm_step, scheduler, quick, command, done):
     report.table(["stage", "what", "time [s]", "computed"], [
         [stage.name, stage.title, f"{done[stage.name]['seconds']:.0f}" if done[stage.name] else "-",
          done[stage.name]["when"] if done[stage.name] else "not run"] for stage in STAGES])
+
+
+def _key(stage, settings, done):
+    """What a stage's saved part must have been made with: the study's settings, the stages it
+    reads that are done, and its revision."""
+    key = {**settings, "after": [n for n in stage.after if done[n]]} if stage.after else dict(settings)
+    if stage.revision > 1:
+        key["revision"] = stage.revision
+    return key
 
 
 def _path(out, stage):

@@ -2,18 +2,20 @@
 
 import math
 import textwrap
+from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from .support.files import write_whole  # noqa: E402
 from .support.labels import value_label  # noqa: E402  (the figures' labels; the CLI prints the same)
 
 
 def _save(fig, path, rect=(0, 0, 1, 1)):
     fig.tight_layout(rect=rect)
-    fig.savefig(path, dpi=110)
+    write_whole(path, lambda temporary: fig.savefig(temporary, dpi=110, format=Path(path).suffix[1:]))
     plt.close(fig)
     return path
 

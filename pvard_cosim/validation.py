@@ -19,6 +19,7 @@ import pandas as pd
 
 from . import reference
 from .master import MASTERS, Diverged, cosimulate
+from .support.files import write_csv, write_text
 
 STEPS = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 4e-3)
 OUTPUTS = ("x_top", "delta_stack", "F_bit")
@@ -181,7 +182,7 @@ def report(tables, out):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     table = pd.concat(tables, ignore_index=True)
-    table.to_csv(out / "validation.csv", index=False)
+    write_csv(out / "validation.csv", table)
     lines = ["# Co-simulation against the reference ODE", "",
              "Errors are relative to the reference's range of each output; `amplitude` is the error of "
              "half the range of x_top over the last second; `order` the observed convergence order of the "
@@ -209,7 +210,7 @@ def report(tables, out):
         if case.why:
             lines += [case.why, ""]
         plots.validation_errors(part, out / f"validation_{_file_name(case.name)}.png", case.name)
-    (out / "validation.md").write_text("\n".join(lines) + "\n")
+    write_text(out / "validation.md", "\n".join(lines) + "\n")
     return out / "validation.md"
 
 

@@ -266,3 +266,24 @@ def test_simulate_says_what_it_ran_at_and_what_the_stack_did(tmp_path, capsys):
     # 2 mm at resonance: the stack lifts off (the study's flat/lift-off regime above 1.4 mm)
     assert re.search(r"stack compression -[\d.]+ mm to [\d.]+ mm \(lifts off: lift-off at 0, flat at 24.4 mm\)", printed)
     assert not (tmp_path / "run.png").exists()
+
+
+# --- nothing of the user's written over ---------------------------------------------------------
+
+@pytest.mark.parametrize("make, kind", [
+    (lambda tmp: Path("/dev/full"), "is a device"),
+    (lambda tmp: (tmp / "folder").mkdir() or tmp / "folder", "is a folder"),
+    (lambda tmp: os.mkfifo(tmp / "pipe") or tmp / "pipe", "is a socket or a pipe"),
+    (lambda tmp: (tmp / "out").mkdir() or (tmp / "out" / "x.csv").symlink_to(tmp / "theirs.csv") or
+     tmp / "out" / "x.csv", "is a link to .*theirs.csv, outside its folder"),
+])
+def test_an_out_that_is_not_a_file_of_ours_is_refused_before_the_run(tmp_path, capsys, make, kind):
+    (tmp_path / "theirs.csv").write_text("their data\n")
+    out = make(tmp_path)
+    started = time.perf_counter()
+    assert main(["simulate", "CompliantSDS", "--stop-time", "30", "--out", str(out)]) == 2
+    assert time.perf_counter() - started < 5  # refused before the 30 s run, not after it
+    assert re.search(f"--out {re.escape(str(out))}: {kind}(, not a file to write)?; it is not written over",
+                     capsys.readouterr().err)
+    assert (tmp_path / "theirs.csv").read_text() == "their data\n"
+    assert not list(tmp_path.glob(".*.tmp")) and not list(tmp_path.glob("*/.*.tmp"))

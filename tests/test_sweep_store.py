@@ -1,5 +1,6 @@
 """Tests of pvard_cosim.sweep.store: a sweep resumed from its store, and stores torn, corrupted or another's."""
 
+import os
 import re
 import signal
 import subprocess
@@ -195,3 +196,26 @@ def test_a_folder_inside_a_parquet_store_is_left_alone(tmp_path):
     (path / "notes.parquet").mkdir()
     again, _ = resumed_without_bistable(path)
     assert len(again) == 2 and (path / "notes.parquet").is_dir()
+
+
+def test_a_store_that_is_not_a_file_of_ours_is_refused_before_any_point(tmp_path):
+    from pvard_cosim import sweep
+
+    (tmp_path / "theirs.csv").write_text("their data\n")
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "runs" / "store.csv").symlink_to(tmp_path / "theirs.csv")
+    with pytest.raises(ValueError, match=r"store = .*store.csv: is a link to .*theirs.csv, outside its folder"):
+        sweep.run("CompliantSDS", {"rpm": [300.0]}, store=tmp_path / "runs" / "store.csv", progress=False)
+    (tmp_path / "runs" / "full.csv").symlink_to("/dev/full")
+    with pytest.raises(ValueError, match=r"store = .*full.csv: is a link to /dev/full, outside its folder"):
+        sweep.run("CompliantSDS", {"rpm": [300.0]}, store=tmp_path / "runs" / "full.csv", progress=False)
+    assert (tmp_path / "theirs.csv").read_text() == "their data\n"
+
+
+def test_a_whole_write_never_renames_over_what_is_not_a_file(tmp_path):
+    from pvard_cosim.support.files import write_text
+
+    os.mkfifo(tmp_path / "pipe")
+    with pytest.raises(ValueError, match="is a socket or a pipe, not a file to write"):
+        write_text(tmp_path / "pipe", "rows")
+    assert (tmp_path / "pipe").is_fifo() and not list(tmp_path.glob(".*.tmp"))

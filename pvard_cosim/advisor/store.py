@@ -9,7 +9,7 @@ import os
 from pathlib import Path
 
 from ..master.algorithms import DEFAULT
-from ..support.files import write_text
+from ..support.files import writable_target, write_text
 from ..sweep.store import made_by
 
 
@@ -18,6 +18,7 @@ class Judgements:
         self.path = Path(path)
         maker = made_by(system, "fmu", DEFAULT, None, "periodic")  # the screens run the system FMU
         self.known = {}
+        writable_target(self.path)  # a device, a folder, a link out: not appended to
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             text = self.path.read_text(errors="replace") if self.path.exists() else ""

@@ -6,7 +6,7 @@ import csv
 import os
 from pathlib import Path
 
-from ..support.files import write_text, write_whole
+from ..support.files import writable_target, write_text, write_whole
 from ..support.labels import kn, mm, setting_text, value_label
 
 MADE = []  # folders this command made: removed again, if still empty, when it ends in a user error
@@ -30,7 +30,7 @@ def writable_folder(path):
 def writable_file(path):
     """``path`` as a file a command can write (its name, and the file itself where it exists),
     its folder made if missing: checked before any work."""
-    file = Path(path)
+    file = writable_target(Path(path), "--out")  # before the folder is made: nothing of the user's replaced
     writable_folder(file.parent)
     try:
         if file.is_dir():

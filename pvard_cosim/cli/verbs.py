@@ -11,6 +11,7 @@ from ..errors import Interrupted
 from ..parameters import check_time
 from ..physics import DiscSpring, spring
 from ..physics.units import length
+from ..support.files import write_csv as write_frame
 from ..support.labels import setting_text
 from .output import (box_text, departures, replacement_tag, response_summary, rig_speeds, steady_summary,
                      writable_file, writable_folder, write_csv, write_text)
@@ -43,7 +44,7 @@ def cmd_spring_curve(args):
         table = spring_curves.panels_table([panel])
         out.mkdir(parents=True, exist_ok=True)
         csv = out / "spring_curve.csv"
-        table.to_csv(csv, index=False)
+        write_frame(csv, table)
         paths = (csv, plots.spring_panels(table, out / "spring_curve.png", f"{disc.spring_class} disc spring"))
     for path in paths:
         print(path)
@@ -76,7 +77,7 @@ def cmd_build(args):
         print(build(spec, out, cross=args.cross))
     for system in PARTITIONS:
         path = out / f"{system}.json"
-        path.write_text(coupling_text(system, out))
+        write_text(path, coupling_text(system, out))
         print(path)
 
 
@@ -216,11 +217,10 @@ def cmd_response(args):
     print(departures(args.system, parameters))
     table = frequency_response(args.system, rpm=tuple(args.rpm), parameters=parameters, engine=args.engine)
     name = "_".join(["response", args.system] + [f"{n}={v:g}" for n, v in args.set or []])
-    table.to_csv(out / f"{name}.csv", index=False)
-    folds = table.attrs["folds"]
-    folds.to_csv(out / f"{name}_folds.csv", index=False)
+    write_frame(out / f"{name}.csv", table)
+    write_frame(out / f"{name}_folds.csv", table.attrs["folds"])
     for direction in ("up", "down"):
-        table.attrs[direction].to_csv(out / f"{name}_{direction}.csv", index=False)
+        write_frame(out / f"{name}_{direction}.csv", table.attrs[direction])
     print(response_summary(table))
     cost = table.attrs["cost"]
     print(f"{len(table)} orbits ({int((~table['stable']).sum())} unstable), {cost['revolutions']} revolutions "

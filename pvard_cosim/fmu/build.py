@@ -15,6 +15,7 @@ from importlib import resources
 from pathlib import Path
 
 from ..support.archives import ZIP_DATE
+from ..support.files import write_whole
 from ..blocks import causalize, flatten
 from .codegen import finish_config, generate
 from .description import model_description
@@ -127,9 +128,13 @@ def build(spec, out_dir, *, cross=None, extra_cflags=(), cse=True):
 
 def write_zip(folder, path):
     files = sorted(p for p in Path(folder).rglob("*") if p.is_file())
-    with zipfile.ZipFile(path, "w") as archive:
-        for file in files:
-            info = zipfile.ZipInfo(file.relative_to(folder).as_posix(), ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            archive.writestr(info, file.read_bytes(), compresslevel=9)
+
+    def write(temporary):
+        with zipfile.ZipFile(temporary, "w") as archive:
+            for file in files:
+                info = zipfile.ZipInfo(file.relative_to(folder).as_posix(), ZIP_DATE)
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = 0o644 << 16
+                archive.writestr(info, file.read_bytes(), compresslevel=9)
+
+    write_whole(path, write)

@@ -21,7 +21,7 @@ import pandas as pd
 
 from ..analysis.duty import DUTY_FLAGS
 from ..analysis.steady_state import METRICS
-from ..support.files import write_text, write_whole
+from ..support.files import writable_target, write_text, write_whole
 
 NUMBERS = METRICS + ("simulated_time", "macro_steps", "fmu_steps")  # read back as floats (NaN allowed)
 FLAGS = ("converged", "flat", "lift_off") + DUTY_FLAGS
@@ -55,6 +55,11 @@ class Store:
         self.parquet = self.path.suffix == ".parquet"
         if not self.parquet and self.path.suffix != ".csv":
             raise ValueError(f"store = {path}: use a .csv file or a .parquet folder")
+        writable_target(self.path.with_name(self.path.name + ".made_by.json"), "store =")
+        if not self.parquet:
+            writable_target(self.path, "store =")  # a device, a folder, a link out: not appended to
+        elif self.path.exists() and not self.path.is_dir() or self.path.is_symlink():
+            raise ValueError(f"store = {path}: a .parquet store is a folder of its own; this is not one")
         try:
             if self.parquet:
                 self.path.mkdir(parents=True, exist_ok=True)
@@ -79,7 +84,7 @@ class Store:
             raise ValueError(f"store {self.path} does not say what made its rows (an earlier version wrote it): "
                              "use another store for this sweep")
         else:
-            record.write_text(json.dumps(made_by, indent=1, sort_keys=True) + "\n")
+            write_text(record, json.dumps(made_by, indent=1, sort_keys=True) + "\n")
             return
         differ = list(_differences(stored, made_by))
         if differ:

@@ -11,6 +11,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from ...support.archives import ZIP_DATE
+from ...support.files import write_whole
 from ...fmu.description import BASE_UNITS
 from ...parameters import check, check_run
 from ..plan import plan
@@ -85,10 +86,14 @@ def export_ssp(system, path, parameters=None, stop_time=5.0, step=1e-4, signs="t
     lines += ["</ssd:SystemStructureDescription>", ""]
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(path, "w") as archive:
-        archive.writestr(_entry("SystemStructure.ssd"), "\n".join(lines))
-        for fmu in sorted(set(the_plan.components.values())):
-            archive.writestr(_entry(f"resources/{fmu.name}"), fmu.read_bytes())
+
+    def write(temporary):
+        with zipfile.ZipFile(temporary, "w") as archive:
+            archive.writestr(_entry("SystemStructure.ssd"), "\n".join(lines))
+            for fmu in sorted(set(the_plan.components.values())):
+                archive.writestr(_entry(f"resources/{fmu.name}"), fmu.read_bytes())
+
+    write_whole(path, write)
     return path
 
 

@@ -81,6 +81,12 @@ def toml(tmp_path, text):
 
 
 CLI_CASES = [
+    # a map runs from low to high (a reversed range lost its resonance points); each option named
+    (["map", "CompliantSDS", "--x-range", "600", "50"], r"--x-range \(600, 50\) must run from low to high"),
+    (["map", "CompliantSDS", "--x-range", "100", "100"], r"--x-range \(100, 100\) must run from low to high"),
+    (["map", "CompliantSDS", "--y-range", "2e-3", "1e-3"], r"--y-range \(0.002, 0.001\) must run from low to high"),
+    (["map", "CompliantSDS", "--x", "bogus"], r"--x 'bogus' is not a parameter of CompliantSDS: one of I, J, plates"),
+    (["map", "CompliantSDS", "--x-range", "-5", "600"], r"--x-range \(-5, 600\): rpm = -5 is outside the allowed"),
     (["simulate", "CompliantSDS", "--set", "I=2.5", "--stop-time", "0.01"], r"I = 2.5 must be a whole number"),
     (["simulate", "CompliantSDS", "--set", "I=inf"], r"I = inf is outside the allowed range"),
     (["simulate", "CompliantSDS", "--set", "zeta=-1"], r"zeta = -1 is outside the allowed range \[0, inf\)"),

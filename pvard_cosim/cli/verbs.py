@@ -2,6 +2,7 @@
 arguments to one call of the Python API, its results written and printed. Each imports only what
 its verb runs (matplotlib only where it draws)."""
 
+import re
 import sys
 from pathlib import Path
 
@@ -199,8 +200,9 @@ def cmd_map(args):
     try:
         table = operating_map(args.system, args.x, args.y, tuple(args.x_range), tuple(args.y_range), args.points,
                               dict(args.set or []), args.master, args.step, args.scheduler, out / f"{name}.csv")
-    except ValueError as error:  # a range's end, named by its option
-        raise ValueError(str(error).replace("x range", "--x-range", 1).replace("y range", "--y-range", 1)) from None
+    except ValueError as error:  # an axis or its range, named by its option
+        raise ValueError(re.sub(r"^(x|y)(_range)? = ", lambda m: f"--{m[1]}{'-range' if m[2] else ''} ", str(error))
+                         .replace("x and y are both", "--x and --y are both", 1)) from None
     print(out / f"{name}.csv")
     title = f"{args.system} operating map{', ' + setting_text(dict(args.set)) if args.set else ' at its defaults'}"
     print(plots.operating_map(table, out / f"{name}.png", title, args.x, args.y, table.attrs["ridge"],

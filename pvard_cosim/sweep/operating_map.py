@@ -8,7 +8,8 @@ import pandas as pd
 
 from ..master.algorithms import DEFAULT as MASTER
 from ..modes import modes
-from ..parameters import check_value
+from ..lumped import DEFAULTS
+from ..parameters import check_value, number_pair, shown
 
 # What happens at a map's point, worst first. The SDS tool's travel is its stack's stroke: beyond
 # it the stack is flat; the LDS tool's 32 mm is shorter than a stack of spring #1 (33 mm), which
@@ -47,13 +48,21 @@ def operating_map(system, x="rpm", y="amplitude", x_range=(50.0, 600.0), y_range
     from .runner import run_points
 
     if x == y:
-        raise ValueError(f"x and y are both {x}: a map needs two parameters")
+        raise ValueError(f"x and y are both {shown(x)}: a map needs two parameters")
+    ranges = {}
     for axis, name, ends in (("x", x, x_range), ("y", y, y_range)):
-        for end in ends:  # the range's ends, named by their axis (the grid between them is then valid)
+        if name not in DEFAULTS[system]:
+            raise ValueError(f"{axis} = {shown(name)} is not a parameter of {system}: one of "
+                             f"{', '.join(DEFAULTS[system])}")
+        low, high = ranges[axis] = number_pair(f"{axis}_range", ends, "a range (from, to) of two numbers")
+        if not low < high:  # a map runs from low to high: a reversed one would lose the resonance points
+            raise ValueError(f"{axis}_range = ({low:g}, {high:g}) must run from low to high (from < to)")
+        for end in (low, high):  # the range's ends, named by their axis (the grid between them is then valid)
             try:
                 check_value(system, name, end)
             except ValueError as error:
-                raise ValueError(f"{axis} range {ends[0]:g} {ends[1]:g}: {error}") from None
+                raise ValueError(f"{axis}_range = ({low:g}, {high:g}): {error}") from None
+    x_range, y_range = ranges["x"], ranges["y"]
     grid = {x: np.linspace(*x_range, points).tolist(), y: np.linspace(*y_range, points).tolist()}
     base = dict(base or {})
     todo = points_of(system, grid, base)

@@ -209,10 +209,27 @@ def _shown(point):
 
 def check_time(name, value, *, zero=False):
     """A duration or step [s]: a finite number > 0 (>= 0 with ``zero``)."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
-            or value < 0 or (value == 0 and not zero):
-        raise ValueError(f"{name} = {value!r} must be a finite time {'>=' if zero else '>'} 0 s")
+    try:  # an int beyond a float's range (10**400) is not finite either
+        finite = not isinstance(value, bool) and isinstance(value, numbers.Real) and math.isfinite(value)
+    except OverflowError:
+        finite = False
+    if not finite or value < 0 or (value == 0 and not zero):
+        raise ValueError(f"{name} = {shown(value)} must be a finite time {'>=' if zero else '>'} 0 s")
     return float(value)
+
+
+def check_flag(name, value):
+    """A switch: True or False (a string "no" is not False)."""
+    if not isinstance(value, bool):
+        raise ValueError(f"{name} = {shown(value)} must be True or False")
+    return value
+
+
+def check_whole(name, value, low=1):
+    """A count of the API's own (points, orbits): a whole number >= ``low``, not a bool."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
+        raise ValueError(f"{name} = {shown(value)} must be a whole number >= {low}")
+    return int(value)
 
 
 def check_run(stop_time, output_interval=None, step=None):

@@ -138,7 +138,7 @@ def test_a_user_error_is_one_line_and_exit_code_2(tmp_path, capsys, argv, messag
      r"tolerance = 0.0001: the jacobi master has no error control"),
     (["map", "CompliantSDS", "--x", "zeta", "--y", "zeta"], r"--x and --y are both zeta"),
     (["map", "CompliantSDS", "--y", "amplitude", "--y-range", "-0.001", "0.001"],
-     r"--y-range -0.001 0.001: amplitude = -0.001 is outside the allowed range \[0, inf\)"),
+     r"--y-range \(-0.001, 0.001\): amplitude = -0.001 is outside the allowed range \[0, inf\)"),
     (["study", "--rpm-step", "0"], r"argument --rpm-step: '0' must be a whole number >= 1"),
     (["study", "--rpm-step", "-10"], r"argument --rpm-step: '-10' must be a whole number >= 1"),
     (["study", "--only", "figure33,figure99"], r"only = figure99: the stages are spring-curves, figure33, .*, advice"),

@@ -308,3 +308,12 @@ def test_a_tiny_rock_amplitude_is_not_flagged_for_rounding_in_the_energy_balance
     # the row had been flagged untrusted by a share of it
     row = sweep.simulate_point("CompliantSDS", {"rpm": 200.0, "amplitude": 1e-12})
     assert row["converged"] and row["error"] == "" and row["energy_error"] == 0.0
+
+
+@pytest.mark.parametrize("options, message", [
+    (dict(stop_time=10**400), r"stop_time = 1000.*0 must be a finite time > 0 s"),  # no OverflowError
+    (dict(stop_time=0.01, as_frame="no"), r"as_frame = 'no' must be True or False"),
+])
+def test_a_run_argument_of_the_wrong_kind_is_refused_by_name(options, message):
+    with pytest.raises(ValueError, match=message):
+        cosimulate("CompliantSDS", **options)

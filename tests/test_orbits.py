@@ -149,3 +149,9 @@ def test_shooting_that_does_not_converge_says_so():
 def test_bad_input_to_the_response_is_refused_before_any_work(options, message):
     with pytest.raises(ValueError, match=message):
         frequency_response("CompliantSDS", **options)
+
+
+@pytest.mark.parametrize("max_points", [0, -1, True, 2.5])
+def test_the_orbit_budget_is_a_whole_number(max_points):
+    with pytest.raises(ValueError, match=r"max_points = .* must be a whole number >= 1"):
+        frequency_response("CompliantSDS", max_points=max_points)

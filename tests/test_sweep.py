@@ -300,3 +300,18 @@ def test_a_screened_setting_that_may_fold_is_not_known_only_where_its_folds_coul
     assert pd.isna(marked.loc[1, "bistable"])
     assert marked.loc[0, "bistable"] == False and marked.loc[2, "bistable"] == False  # noqa: E712
     assert marked.attrs["bistable"] == {}  # nothing followed
+
+
+@pytest.mark.parametrize("options, message", [
+    (dict(store=5), r"store = 5 must be the path of a .csv file or a .parquet folder"),
+    (dict(base={"rpm": 300.0}), r"'rpm': given both in base and in the grid; give each in one"),
+    (dict(bistable="no"), r"bistable = 'no' must be True or False"),
+])
+def test_an_api_argument_of_the_wrong_kind_is_refused_by_name(options, message):
+    with pytest.raises(ValueError, match=message):
+        sweep.run("CompliantSDS", {"rpm": [0.0]}, progress=False, **options)
+
+
+def test_enough_must_be_a_group_and_a_test():
+    with pytest.raises(ValueError, match=r"enough = 5 must be a pair \(group, test\) of functions"):
+        sweep.run_points("CompliantSDS", [{"rpm": 0.0}], enough=5, progress=False)

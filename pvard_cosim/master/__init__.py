@@ -9,7 +9,7 @@ import numpy as np
 
 from ..catalog import system_defaults
 from ..errors import Interrupted
-from ..parameters import check, check_rows, check_run, check_time
+from ..parameters import check, check_flag, check_rows, check_run, check_time
 from ..travel import warn_outside
 from .algorithms import DEFAULT, MASTERS, Master, master_class
 from .energy import ENERGY_TOLERANCE
@@ -48,6 +48,7 @@ def cosimulate(system, *, master=DEFAULT, step=None, stop_time=None, parameters=
     what it lacks of the interface is refused before the run; the system's parameter values it
     has no parameter for are not set, and a warning says which."""
     kind = master_class(master)
+    check_flag("as_frame", as_frame)
     if is_ssp(system):
         if replace:
             raise ValueError("replace swaps a component of one of our systems; in an SSP, name your FMU in the file")

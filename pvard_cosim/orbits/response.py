@@ -17,7 +17,7 @@ import time as clock
 import numpy as np
 import pandas as pd
 
-from ..parameters import check, check_speed_range
+from ..parameters import check, check_flag, check_speed_range, check_whole
 from ..lumped import DEFAULTS
 from ..analysis.duty import disc_duty
 from ..analysis.steady_state import window_metrics
@@ -52,6 +52,8 @@ def frequency_response(system, rpm=(200.0, 400.0), parameters=None, engine="fmu"
     follows at most; the branches the up- and down-sweeps land on share as many between them."""
     started = clock.perf_counter()
     low, high = check_speed_range(rpm)
+    check_whole("max_points", max_points)
+    check_flag("paths", paths)
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r} is not one of {', '.join(ENGINES)}")
     given = dict(parameters or {})

@@ -38,11 +38,12 @@ class Stage:
 
 STAGES = (
     Stage("spring-curves", "Disc-spring curves", "figures", "spring_curves_stage"),
-    # revision 2: a peak is the largest stable orbit (a settled run or a followed branch), never an unsettled run
-    Stage("figure33", "Figure 33: damping ratio", "figures", "figure33", revision=2),
-    Stage("figure34", "Figure 34: excitation amplitude", "figures", "figure34", revision=2),
-    Stage("figure35", "Figure 35: spring stacking", "figures", "figure35", revision=2),
-    Stage("figure36", "Figure 36: weight on bit", "figures", "figure36", revision=2),
+    # revision 2: a peak is the largest stable orbit (a settled run or a followed branch), never an unsettled run;
+    # 3: a peak no continuation followed is refined between the grid speeds beside it; mm and kN; the rig's speeds
+    Stage("figure33", "Figure 33: damping ratio", "figures", "figure33", revision=3),
+    Stage("figure34", "Figure 34: excitation amplitude", "figures", "figure34", revision=3),
+    Stage("figure35", "Figure 35: spring stacking", "figures", "figure35", revision=3),
+    Stage("figure36", "Figure 36: weight on bit", "figures", "figure36", revision=3),
     Stage("rigid", "Rigid against compliant string", "figures", "rigid_vs_compliant", revision=2),
     Stage("responses", "Where a curve folds: every stable orbit", "figures", "responses",
           ("figure33", "figure34", "figure35", "figure36")),

@@ -1,7 +1,6 @@
 """The study's claims of chapters 4 and 5 that this folder's results check, each with our number
 and a verdict by a stated rule."""
 
-import json
 import math
 
 import pandas as pd
@@ -93,17 +92,13 @@ def verdict(holds, rule):
 
 
 def curve_peaks(context, number, curve):
-    """{value of ``curve``: (peak amplitude [m], its speed [rpm])} of Figure ``number``
-    (:func:`pvard_cosim.analysis.steady_state.peak`: settled rows and the continuation's stable branches)."""
-    from ..analysis.steady_state import peak
+    """{value of ``curve``: (peak amplitude [m], its speed [rpm])} of Figure ``number``: the
+    figure's own peaks (:mod:`.peaks`), the same its table shows."""
+    from .peaks import curve_peaks as peaks_of
 
-    table = pd.read_csv(context.out / f"figure{number}.csv")
-    followed = context.out / f"figure{number}.csv.orbits.json"
-    segments = {}
-    for token, result in (json.loads(followed.read_text()) if followed.exists() else {}).items():
-        segments.setdefault(float(json.loads(token)[curve]), []).extend(result.get("segments", []))
-    found = {float(value): peak(rows, segments.get(float(value), [])) for value, rows in table.groupby(curve)}
-    return {value: found[value] for value in sorted(found) if found[value] is not None}
+    store = context.out / f"figure{number}.csv"
+    found = peaks_of(store, pd.read_csv(store), [curve])
+    return {value: found[(value,)] for (value,) in sorted(found) if found[(value,)] is not None}
 
 
 def _flat_claim(context):

@@ -87,13 +87,14 @@ def figure(number):
                     "more; around each natural frequency a quarter of its half-power bandwidth apart), each to its "
                     "periodic steady state from the linearised start; where a curve can fold, followed in speed by "
                     "continuation for every stable orbit. A curve's resonance and peak are its largest stable orbit: "
-                    "a settled run or a branch the continuation followed (a run that did not settle is no value).")
+                    "a branch the continuation followed, or else its largest settled run refined between the grid "
+                    "speeds either side by continuation on the system FMU (a run that did not settle is no value).")
         names = [n for n in (config["panels"], config["curves"]) if n]
         if number == 33:
             limits(context, report, table)
         report.table([*map(column_label, names), "natural frequency [rpm]", "resonance [rpm]", "peak amplitude [mm]",
                       "stack flat at [rpm]", "lifts off at [rpm]", "two stable orbits between [rpm]", "periodic",
-                      "failed"], [cells for _, cells in curve_rows(table, names)])
+                      "failed"], [cells for _, cells in curve_rows(table, names, context.out / f"figure{number}.csv")])
     return stage
 
 
@@ -117,12 +118,14 @@ def limits(context, report, table, zeta=0.15):
                   "mm) limits, and the downhole WOB's swing, at the study's configuration", "figure33.csv")
 
 
-def curve_rows(table, names):
-    """(peak amplitude, cells) per curve of a sweep table, in the order of ``names``' values."""
+def curve_rows(table, names, store):
+    """(peak amplitude, cells) per curve of a sweep table (kept in ``store``), in the order of
+    ``names``' values; its peak the largest stable orbit (:mod:`.peaks`)."""
     from .. import sweep
     from ..modes import modes
-    from ..analysis.steady_state import peak
+    from .peaks import curve_peaks
 
+    peaks = curve_peaks(store, table, names)
     followed = {tuple(float(f["setting"][n]) for n in names): f for f in table.attrs.get("bistable", {}).values()}
     rows = []
     for values, group in table.groupby(names):
@@ -131,7 +134,7 @@ def curve_rows(table, names):
         setting = {n: first[n] for n in group.columns if n in ("I", "J", "plates", "zeta", "amplitude")}
         natural = float(modes(SYSTEM, setting)["rpm"].iloc[0])
         found = followed.get(tuple(float(v) for v in values), {})
-        top = peak(group, found.get("segments", []))  # a settled run or a stable branch: an unsettled run is none
+        top = peaks[tuple(float(v) for v in values)]  # a stable orbit: an unsettled run is none
         folds = sorted(x["rpm"] for x in found.get("folds", []) if x["kind"] == "fold")
         band = " and ".join(f"{r:.1f}" for r in folds) or "none"
         rows.append((top[0] if top else math.nan,

@@ -20,6 +20,9 @@ def points_of(system, grid, base=None):
     lists = check_grid(grid, MAX_POINTS)
     if base is not None and not isinstance(base, dict):
         raise ValueError(f"base = {shown(base)} must be a table of parameter -> value")
+    both = [n for n in (base or {}) if n in lists]
+    if both:  # the grid's values would win silently
+        raise ValueError(f"{', '.join(map(shown, both))}: given both in base and in the grid; give each in one")
     points = [dict(base or {}, **dict(zip(lists, combination))) for combination in itertools.product(*lists.values())]
     return check_points(system, points)
 

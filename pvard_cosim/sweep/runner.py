@@ -15,7 +15,7 @@ from ..execution.workers import Workers, connect
 from ..errors import Interrupted
 from ..lumped import DEFAULTS, start_names
 from ..master.algorithms import DEFAULT as MASTER
-from ..parameters import MAX_ROWS, check_points, check_time, shown
+from ..parameters import MAX_ROWS, check_flag, check_points, check_time, shown
 from ..support.progress import bar as progress_bar
 from .grid import MAX_POINTS, points_of
 from .point import MAX_TIME, simulate_point
@@ -54,9 +54,13 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
     from ..master.algorithms import master_class
 
     master_class(master)
-    for name, value in (("bistable", bistable), ("follow", follow)):
-        if not isinstance(value, bool):
-            raise ValueError(f"{name} = {shown(value)} must be True or False")
+    check_flag("bistable", bistable)
+    check_flag("follow", follow)
+    if store is not None and not isinstance(store, (str, os.PathLike)):
+        raise ValueError(f"store = {shown(store)} must be the path of a .csv file or a .parquet folder")
+    if enough is not None and not (isinstance(enough, tuple) and len(enough) == 2 and all(map(callable, enough))):
+        raise ValueError(f"enough = {shown(enough)} must be a pair (group, test) of functions: group(point) names a "
+                         "point's group, test(row) whether a row is enough for it")
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r} is not one of {', '.join(ENGINES)}")
     if start not in STARTS:

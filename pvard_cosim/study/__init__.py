@@ -49,7 +49,7 @@ STAGES = (
           ("figure33", "figure34", "figure35", "figure36")),
     Stage("validation", "Validation against the reference ODE", "figures", "validation"),
     Stage("readings", "The study's open choices: eq. xii x plates", "readings", "readings"),
-    Stage("maps", "Operating maps: SDS and LDS", "maps", "maps"),
+    Stage("maps", "Operating maps: SDS and LDS", "maps", "maps", revision=2),  # 2: the SDS map followed; failures said
     Stage("advice", "Advice: the tool settings to use", "advice", "advice", revision=2),  # 2: its verdicts as answers
 )
 NAMES = [stage.name for stage in STAGES]

@@ -293,3 +293,26 @@ def test_an_out_that_is_not_a_file_of_ours_is_refused_before_the_run(tmp_path, c
                      capsys.readouterr().err)
     assert (tmp_path / "theirs.csv").read_text() == "their data\n"
     assert not list(tmp_path.glob(".*.tmp")) and not list(tmp_path.glob("*/.*.tmp"))
+
+
+def test_a_grid_range_too_large_is_refused_before_its_values_are_made(tmp_path, capsys):
+    # 10**9 speeds took 24 GB (killed) before the 10**6-point limit was checked
+    config = tmp_path / "huge.toml"
+    config.write_text('system = "CompliantSDS"\n[grid]\nrpm = { start = 0, stop = 600, num = 1000000000 }\n')
+    assert main(["sweep", str(config), "--out", str(tmp_path / "out")]) == 2
+    assert "grid.rpm.num = 1000000000 is more than a sweep runs (1e+06 points)" in capsys.readouterr().err
+
+
+def test_a_replacement_that_cannot_be_instantiated_is_one_line(tmp_path, capsys):
+    import zipfile
+
+    from pvard_cosim.catalog import FMUS
+
+    with zipfile.ZipFile(FMUS / "BitRock.fmu") as theirs, zipfile.ZipFile(tmp_path / "nobin.fmu", "w") as ours:
+        for item in theirs.infolist():
+            if not item.filename.startswith("binaries/linux64/"):  # built for other platforms only
+                ours.writestr(item, theirs.read(item))
+    assert main(["simulate", "CompliantSDS", "--replace", f"rock={tmp_path / 'nobin.fmu'}", "--no-plot",
+                 "--out", str(tmp_path / "r.csv")]) == 2
+    assert re.search(r"nobin.fmu: cannot be instantiated on this machine \(Cannot find shared library",
+                     capsys.readouterr().err)

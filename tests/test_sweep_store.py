@@ -219,3 +219,19 @@ def test_a_whole_write_never_renames_over_what_is_not_a_file(tmp_path):
     with pytest.raises(ValueError, match="is a socket or a pipe, not a file to write"):
         write_text(tmp_path / "pipe", "rows")
     assert (tmp_path / "pipe").is_fifo() and not list(tmp_path.glob(".*.tmp"))
+
+
+@pytest.mark.parametrize("record, message", [
+    (b"[1, 2]", r"is not a record of what made the store's rows \(a JSON object\), but \[1, 2\]"),
+    (b"garbage", r"cannot be read as the record of what made the store's rows \(Expecting value"),
+    (b"\xff\xfe\x00", r"cannot be read as the record .*'utf-8' codec can't decode"),
+    (None, r"store = .*x.csv.made_by.json: is a folder, not a file to write"),
+])
+def test_a_made_by_record_that_is_not_one_is_refused_naming_the_file(tmp_path, record, message):
+    from pvard_cosim import sweep
+
+    store, made = tmp_path / "x.csv", tmp_path / "x.csv.made_by.json"
+    store.write_text("rpm\n0\n")
+    made.mkdir() if record is None else made.write_bytes(record)
+    with pytest.raises(ValueError, match=message):
+        sweep.run("CompliantSDS", {"rpm": [0.0]}, store=store, progress=False)

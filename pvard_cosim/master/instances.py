@@ -81,13 +81,20 @@ class Slave:
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.directory = extract(check_members(self.path), unzipdir=unpack_folder("fmu"))
         self.log = stepper.Log()
-        self.fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=self.directory,
-                             modelIdentifier=self.description.coSimulation.modelIdentifier,
-                             instanceName=self.name, fmiCallLogger=None)
-        self.callbacks = fmi2CallbackFunctions(logger=stepper.LOGGER, allocateMemory=defaultCallbacks.allocateMemory,
-                                               freeMemory=defaultCallbacks.freeMemory,
-                                               componentEnvironment=ctypes.addressof(self.log))
-        self.fmu.instantiate(callbacks=self.callbacks)
+        if self.description.coSimulation is None:
+            raise FMUError(f"{self.path}: the FMU has no Co-Simulation interface; the masters step Co-Simulation FMUs")
+        try:  # fmpy raises a bare Exception: no binary for this platform, a library that will not load, a bad GUID
+            self.fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=self.directory,
+                                 modelIdentifier=self.description.coSimulation.modelIdentifier,
+                                 instanceName=self.name, fmiCallLogger=None)
+            self.callbacks = fmi2CallbackFunctions(logger=stepper.LOGGER,
+                                                   allocateMemory=defaultCallbacks.allocateMemory,
+                                                   freeMemory=defaultCallbacks.freeMemory,
+                                                   componentEnvironment=ctypes.addressof(self.log))
+            self.fmu.instantiate(callbacks=self.callbacks)
+        except Exception as error:
+            said = f"; its log: {self.message()}" if self.log.count else ""
+            raise FMUError(f"{self.path}: cannot be instantiated on this machine ({error}){said}") from None
         self.component = self.fmu.component
         self.functions = stepper.functions_of(self.fmu)
         self.fresh = True

@@ -14,6 +14,8 @@ import tomllib
 import numpy as np
 
 from ..master.algorithms import DEFAULT as MASTER
+from ..parameters import shown
+from .grid import MAX_POINTS
 from .runner import STARTS
 
 KEYS = ("system", "master", "step", "start", "curves", "panels", "resonances", "base", "grid")
@@ -101,7 +103,10 @@ def _grid(path, table):
                                  + (f" (unknown {', '.join(extra)})" if extra else ""))
             num = values["num"]
             if isinstance(num, bool) or not isinstance(num, int) or num < 1:
-                raise ValueError(f"{path}: grid.{name}.num = {num!r} must be a whole number >= 1")
+                raise ValueError(f"{path}: grid.{name}.num = {shown(num)} must be a whole number >= 1")
+            if num > MAX_POINTS:  # refused before its values are made (10**9 of them took 24 GB)
+                raise ValueError(f"{path}: grid.{name}.num = {num} is more than a sweep runs ({MAX_POINTS:.0e} "
+                                 "points): split the sweep")
             ends = (values["start"], values["stop"])
             if any(isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v) for v in ends):
                 raise ValueError(f"{path}: grid.{name} start and stop must be finite numbers, not {ends!r}")

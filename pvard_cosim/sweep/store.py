@@ -21,6 +21,7 @@ import pandas as pd
 
 from ..analysis.duty import DUTY_FLAGS
 from ..analysis.steady_state import METRICS
+from ..parameters import shown
 from ..support.files import writable_target, write_text, write_whole
 
 NUMBERS = METRICS + ("simulated_time", "macro_steps", "fmu_steps")  # read back as floats (NaN allowed)
@@ -79,7 +80,14 @@ class Store:
         record = self.path.with_name(self.path.name + ".made_by.json")
         rows = any(self.path.glob("*.parquet")) if self.parquet else self.path.stat().st_size > 0
         if record.exists():
-            stored = json.loads(record.read_text())
+            try:
+                stored = json.loads(record.read_text(encoding="utf-8"))
+            except (OSError, ValueError) as error:  # garbage, not UTF-8, a folder in its place
+                raise ValueError(f"{record}: cannot be read as the record of what made the store's rows "
+                                 f"({getattr(error, 'strerror', None) or error}); move it and the store aside") from None
+            if not isinstance(stored, dict):
+                raise ValueError(f"{record}: is not a record of what made the store's rows (a JSON object), but "
+                                 f"{shown(stored)}; move it and the store aside")
         elif rows:
             raise ValueError(f"store {self.path} does not say what made its rows (an earlier version wrote it): "
                              "use another store for this sweep")

@@ -97,6 +97,36 @@ def test_a_garbage_metric_value_is_recomputed(stored):
     np.testing.assert_allclose(again["x_top_amplitude"], first["x_top_amplitude"], rtol=1e-9)
 
 
+@pytest.mark.parametrize("changes, said", [
+    ({"x_top_amplitude": "1e300"}, "x_top_amplitude = 1e+300 m with no error: the travel check marks"),
+    ({"F_bit_min": "1e9"}, "F_bit_min = 1e+09 is above F_bit_mean"),
+    ({"energy_dissipated_per_cycle": "-1.0", "converged": "True"},
+     "energy_dissipated_per_cycle = -1 J in a steady state: the string only dissipates"),
+    ({"converged": "True", "error": "the co-simulation is not accurate here"}, "marked converged with an error"),
+])
+def test_a_row_whose_numbers_break_the_physics_is_recomputed(stored, changes, said):
+    # every stored row meets the bounds any run's does; one that does not is no run's (a hand edit,
+    # another tool's file): recomputed with a warning, as a torn row
+    path, first = stored
+    table = pd.read_csv(path, dtype=str, keep_default_na=False)
+    last = len(table) - 1  # the excited point (the first is at rest)
+    for column, value in changes.items():
+        table.loc[last, column] = value
+    table.to_csv(path, index=False)
+    again, warned = resumed(path)
+    assert warned and said in warned[0]
+    np.testing.assert_allclose(again["x_top_amplitude"], first["x_top_amplitude"], rtol=1e-9)
+
+
+def test_a_row_longer_than_the_csv_modules_field_limit_still_resumes(stored):
+    path, first = stored
+    table = pd.read_csv(path, dtype=str, keep_default_na=False)
+    table.loc[0, "error"] = "x" * 200_000  # an FMU's log can be long; csv reads 131 072 characters a field
+    table.to_csv(path, index=False)
+    again, _ = resumed(path)
+    assert len(again) == len(first)
+
+
 def test_a_renamed_header_sets_the_store_aside_and_recomputes_everything(stored):
     path, first = stored
     path.write_text(path.read_text().replace("x_top_amplitude", "amplitude_of_x", 1))

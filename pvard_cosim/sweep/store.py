@@ -42,6 +42,10 @@ def key(point):
 MAY_BE_INFINITE = ("cycles_to_failure", "hours_to_failure")
 NOT_NEGATIVE = ("x_top_amplitude", "stroke_used", "energy_error", "settled_time", "stress_range", "simulated_time",
                 "macro_steps", "fmu_steps") + MAY_BE_INFINITE
+# A row without an error whose top mass swings more than this is no run's: the top moves at most
+# the rock's amplitude plus the tool's travel (32 mm on the LDS, the stack's I h on the SDS).
+MAX_AMPLITUDE = 1.0  # m
+FIELD_LIMIT = 2**30  # characters of one CSV field (the csv module's default, 131 072, is less than a long log)
 KNOWN_WHEN_CONVERGED = ("x_top_amplitude", "F_bit_min", "F_bit_mean", "F_bit_max", "settled_time")
 
 
@@ -157,6 +161,7 @@ class Store:
         if not self.path.exists() or self.path.stat().st_size == 0:
             return pd.DataFrame()
         text = self.path.read_text(errors="replace")
+        csv.field_size_limit(max(csv.field_size_limit(), FIELD_LIMIT))  # a long FMU log in ``error`` is a field
         records = list(csv.reader(io.StringIO(text)))
         header, lines = records[0], records[1:]
         problem = _header_problem(header)
@@ -233,10 +238,30 @@ def _row_problem(row):
     for name in FLAGS:
         if str(row[name]) not in ("True", "False", "true", "false", "1", "0", "1.0", "0.0"):
             return f"{name} = {row[name]!r} is not a flag"
-    if str(row["converged"]).lower() in ("true", "1", "1.0"):
+    converged = str(row["converged"]).lower() in ("true", "1", "1.0")
+    if converged:
         unknown = [name for name in KNOWN_WHEN_CONVERGED if math.isnan(_number(row[name]))]
         if unknown:
             return f"marked converged without {', '.join(unknown)}"
+        if str(row.get("error") or "") not in ("", "nan"):
+            return "marked converged with an error"
+    return _physics_problem({name: _number(row[name]) for name in NUMBERS}, converged,
+                            str(row.get("error") or "") not in ("", "nan"))
+
+
+def _physics_problem(values, converged, failed):
+    """Why a row's numbers cannot be a run's (their physics), or None: an extreme beyond its mean,
+    a steady state that creates energy, a top mass swinging more than any tool travels."""
+    for low, high in (("F_bit_min", "F_bit_mean"), ("F_bit_mean", "F_bit_max"), ("delta_stack_min", "delta_stack_max")):
+        a, b = values[low], values[high]
+        if a > b + 1e-9 * max(abs(a), abs(b), 1.0):  # NaN compares false: an unknown is no contradiction
+            return f"{low} = {a:g} is above {high} = {b:g}"
+    if converged and values["energy_dissipated_per_cycle"] < 0:
+        return (f"energy_dissipated_per_cycle = {values['energy_dissipated_per_cycle']:g} J in a steady state: "
+                "the string only dissipates what the rock puts in")
+    if not failed and values["x_top_amplitude"] > MAX_AMPLITUDE:
+        return (f"x_top_amplitude = {values['x_top_amplitude']:g} m with no error: the travel check marks a top "
+                f"mass swinging beyond any tool (over {MAX_AMPLITUDE:g} m)")
     return None
 
 

@@ -261,3 +261,31 @@ def test_a_system_output_connector_is_recorded_under_its_name_and_a_system_input
     fed = ssd.replace('startElement="Gain1" startConnector="y"', 'startConnector="drive"')
     with pytest.raises(SSPError, match="starts at the system's input 'drive', which nothing outside feeds"):
         cosimulate(archive(tmp_path / "b", fed, {"Add.fmu": python_fmus["Add"], "Gain.fmu": python_fmus["Gain"]}))
+
+
+# --- an SSP runs only what it holds, and unpacks within bounds --------------------------------
+
+def test_an_ssp_that_unpacks_to_more_than_allowed_is_refused_before_unpacking(python_fmus, tmp_path, monkeypatch):
+    ssd = system("default", [component("Gain1", "Gain.fmu", GAIN)], [])
+    padding = [(f"padding{k}.bin", b"\0" * 2 * 2**20) for k in (1, 2)]  # 2 x 2 MiB of zeros: 4 kB zipped
+    path = archive(tmp_path, ssd, {"Gain.fmu": python_fmus["Gain"]}, extra=padding)
+    monkeypatch.setenv("PVARD_MAX_UNPACKED", str(2**20))  # 1 MiB, for the test: the default is 512 MiB
+    with pytest.raises(SSPError, match=r"entry 'padding1.bin' unpacks to 2 MiB, more than the 1 MiB one entry may"):
+        cosimulate(path, master="jacobi")
+    monkeypatch.setenv("PVARD_MAX_UNPACKED", str(3 * 2**20))  # each entry passes; together they do not
+    with pytest.raises(SSPError, match=r"unpacks to [45] MiB, more than the 3 MiB allowed \(PVARD_MAX_UNPACKED"):
+        cosimulate(path, master="jacobi")
+
+
+@pytest.mark.parametrize("source", ["../elsewhere/Gain.fmu", "file:///{root}/elsewhere/Gain.fmu", "{root}/elsewhere/Gain.fmu"])
+def test_a_component_whose_fmu_lies_outside_the_ssps_folder_is_refused(python_fmus, tmp_path, source):
+    # an SSP's FMUs are loaded and run: one it points at elsewhere on the disk is not
+    (tmp_path / "elsewhere").mkdir()
+    shutil.copy(python_fmus["Gain"], tmp_path / "elsewhere" / "Gain.fmu")
+    (tmp_path / "ssp").mkdir()
+    named = source.format(root=str(tmp_path).lstrip("/") if source.startswith("file") else tmp_path)
+    ssd = tmp_path / "ssp" / "SystemStructure.ssd"
+    ssd.write_text(system("default", [component("Gain1", "Gain.fmu", GAIN).replace('"resources/Gain.fmu"',
+                                                                                     f'"{named}"')], []))
+    with pytest.raises(SSPError, match=r"component Gain1: source .* lies outside the SSP's folder"):
+        cosimulate(ssd, master="jacobi")

@@ -76,6 +76,8 @@ def _read(path, mtime, size):
                 archive.extractall(folder)
         except zipfile.BadZipFile:
             raise SSPError(f"{path}: not an SSP archive (not a zip file)") from None
+        except ValueError as refused:  # an entry outside its folder, or more than an archive may unpack to
+            raise SSPError(str(refused)) from None
         ssd = folder / "SystemStructure.ssd"
         if not ssd.is_file():
             raise SSPError(f"{path}: the archive has no SystemStructure.ssd at its root")
@@ -167,7 +169,7 @@ def _component(path, folder, element, name, components, variables):
         raise SSPError(f"{path}: component {name} asks for implementation={element.get('implementation')!r}; "
                        "the masters run Co-Simulation FMUs ('any' or 'CoSimulation')")
     source = element.get("source")
-    fmu = folder / source.removeprefix("file:") if source else None
+    fmu = _inside(path, folder, source, f"component {name}") if source else None
     if fmu is None or not fmu.is_file():
         raise SSPError(f"{path}: component {name}: its FMU {source!r} is missing")
     try:
@@ -178,6 +180,20 @@ def _component(path, folder, element, name, components, variables):
         raise SSPError(f"{path}: component {name}: {source} is not an FMI 2.0 Co-Simulation FMU "
                        f"(FMI {description.fmiVersion}{', Model Exchange only' if description.coSimulation is None else ''})")
     components[name], variables[name] = fmu, found
+
+
+def _inside(path, folder, source, what):
+    """The file ``source`` names, relative to the SSP's folder (its archive's, or the .ssd's):
+    one outside it (an absolute path, '..', a file:// URI to elsewhere) is refused, since an SSP's
+    FMUs are loaded and run."""
+    relative = source.removeprefix("file:")
+    if relative.startswith("//"):  # file://host/path or file:///path: an absolute location
+        relative = "/" + relative.lstrip("/")
+    resolved = (folder / relative).resolve()
+    if not resolved.is_relative_to(folder.resolve()):
+        raise SSPError(f"{path}: {what}: source {source!r} lies outside the SSP's folder ({folder}); an SSP runs "
+                       "only the files it holds (put them beside its .ssd)")
+    return resolved
 
 
 def _connectors(path, element, name, variables):
@@ -197,7 +213,7 @@ def _connectors(path, element, name, variables):
 def _parameter_sets(path, folder, binding):
     source = binding.get("source")
     if source:
-        file = folder / source.removeprefix("file:")
+        file = _inside(path, folder, source, "the parameter values")
         if not file.is_file():
             raise SSPError(f"{path}: the parameter values {source!r} are missing")
         try:

@@ -265,3 +265,15 @@ def test_a_made_by_record_that_is_not_one_is_refused_naming_the_file(tmp_path, r
     made.mkdir() if record is None else made.write_bytes(record)
     with pytest.raises(ValueError, match=message):
         sweep.run("CompliantSDS", {"rpm": [0.0]}, store=store, progress=False)
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".parquet"])
+def test_a_store_made_with_another_base_is_refused_before_any_point(tmp_path, suffix):
+    # a store made without plates, resumed with base={"plates": 3}: refused at once, naming plates
+    # (it was refused only at the first append, after computing it, and a Parquet store mixed both)
+    store = tmp_path / f"runs{suffix}"
+    sweep.run("RigidSDS", {"rpm": [0.0]}, store=store, progress=False)
+    started = time.perf_counter()
+    with pytest.raises(ValueError, match=r"holds another sweep's rows \(its rows do not set plates\)"):
+        sweep.run("RigidSDS", {"rpm": [0.0, 300.0]}, base={"plates": 3}, store=store, progress=False)
+    assert time.perf_counter() - started < 2  # before the 300 rpm point ran

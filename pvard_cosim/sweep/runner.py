@@ -18,12 +18,14 @@ from ..master.algorithms import DEFAULT as MASTER
 from ..parameters import MAX_ROWS, check_flag, check_points, check_time, shown
 from ..support.progress import bar as progress_bar
 from .grid import MAX_POINTS, points_of
-from .point import MAX_TIME, simulate_point
-from .store import Store, key, made_by
+from .point import MAX_TIME, failed_row, simulate_point
+from .store import JUDGED, Store, key, made_by
 
 STARTS = ("periodic", "rest")  # on the linearised periodic response, or at static equilibrium
 LARGE = 200  # points: a sweep this large says what it will cost before it starts
 COSTS = Path(__file__).with_name("costs.json")  # what bench/bench_sweep.py --save measured
+
+RESULTS = set(failed_row({}, "")) | set(JUDGED)  # the columns a run writes beside its point's parameters
 
 
 def run(system, grid, *, base=None, master=MASTER, step=None, engine="cosimulation", start="periodic",
@@ -100,6 +102,8 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
         connect(scheduler).close()  # the address answers, before anything is made
     # writable, and not another sweep's, before the first point
     results = Store(store, made_by(system, engine, master, step, start, replace)) if store else None
+    if results:
+        results.check_parameters(names, RESULTS)
     done = results.done() if results else set()
     todo = [p for p in points if key(p) not in done]
     if progress and len(todo) >= LARGE:

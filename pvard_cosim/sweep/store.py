@@ -103,6 +103,26 @@ class Store:
             raise ValueError(f"store {self.path} holds another sweep's rows ({'; '.join(differ)}): "
                              "use another store for this sweep")
 
+    def check_parameters(self, names, results):
+        """Refuse, before any work, a store whose rows set other parameters than ``names`` (its
+        columns other than the ``results`` a run writes): another sweep's, made with another base."""
+        if self.parquet:
+            part = next(iter(sorted(self.path.glob("*.parquet"))), None)
+            try:
+                header = list(pd.read_parquet(part).columns) if part else []
+            except Exception:  # an unreadable part is dropped and recomputed when the store is read
+                header = []
+        else:
+            with open(self.path, newline="", errors="replace") as handle:
+                header = next(csv.reader(handle), [])
+        stored = [c for c in header if c not in results]
+        if header and _header_problem(header) is None and set(stored) != set(names):  # (not a store: set aside on load)
+            missing, extra = sorted(set(names) - set(stored)), sorted(set(stored) - set(names))
+            said = "; ".join(part for part in (f"its rows do not set {', '.join(missing)}" if missing else "",
+                                               f"its rows set {', '.join(extra)}, which this sweep does not"
+                                               if extra else "") if part)
+            raise ValueError(f"store {self.path} holds another sweep's rows ({said}): use another store for this sweep")
+
     def load(self):
         """The stored rows that hold up; the others are removed from the store, with a warning."""
         return self._load_parquet() if self.parquet else self._load_csv()

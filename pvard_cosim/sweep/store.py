@@ -116,7 +116,8 @@ class Store:
             with open(self.path, newline="", errors="replace") as handle:
                 header = next(csv.reader(handle), [])
         stored = [c for c in header if c not in results]
-        if header and _header_problem(header) is None and set(stored) != set(names):  # (not a store: set aside on load)
+        # (no points: nothing to compare; a header that is not a store's: set aside when the store is read)
+        if names and header and _header_problem(header) is None and set(stored) != set(names):
             missing, extra = sorted(set(names) - set(stored)), sorted(set(stored) - set(names))
             said = "; ".join(part for part in (f"its rows do not set {', '.join(missing)}" if missing else "",
                                                f"its rows set {', '.join(extra)}, which this sweep does not"

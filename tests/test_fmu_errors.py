@@ -246,3 +246,18 @@ def test_instantiation_with_a_foreign_token_fails_with_a_message(fmu):
         cs.instantiate(callbacks=callbacks)
     guid = read_model_description(fmu[0]).guid
     assert log.errors() == [f'fmi2Instantiate: fmuGUID "{{wrong}}" is not {guid}']
+
+
+@pytest.mark.parametrize("name, start, capacity", [
+    ("CompliantLDS", {"wob": 20e3}, "18035.4 N (J = 2 discs"),            # spring #3, J = 2: 18.0 kN before flat
+    ("CompliantSDS", {"plates": 1000}, "N (J = 1 discs in parallel)"),    # 149 kN on a 9712K86 stack
+])
+def test_a_load_the_stack_cannot_carry_is_refused_by_the_fmu_itself(name, start, capacity):
+    # a plain FMI importer (fmpy, with its own defaults) gets the refusal, not a stack flat at rest
+    from pvard_cosim.catalog import FMUS
+
+    said = []
+    with pytest.raises(FMICallException, match="fmi2ExitInitializationMode failed"):
+        simulate_fmu(str(FMUS / f"{name}.fmu"), start_values=start, stop_time=0.1,
+                     logger=lambda *args: said.append(args[-1].decode()))
+    assert any("is more than the stack carries before it is flat" in s and capacity in s for s in said), said

@@ -10,8 +10,8 @@ from types import SimpleNamespace
 import sympy as sp
 
 from pvard_cosim.blocks import Component, time
-from pvard_cosim.physics import (LDS_SPRINGS, DrillString as StringData, FrictionGeometry, formation_stiffness,
-                                 friction_direction, stack_load)
+from pvard_cosim.physics import (LDS_SPRINGS, DrillString as StringData, FrictionGeometry, SpringStack,
+                                 formation_stiffness, friction_direction, stack_load)
 from pvard_cosim.physics import excitation
 from pvard_cosim.physics.stack import stack_length
 from pvard_cosim.physics.rig import (FORMATION_DAMPING_RATIO, LDS_STACK_SPACE, LDS_TOP_MASS, LOWER_BODY_MASS, MAX_LOBES,
@@ -140,14 +140,16 @@ DISC_FIELDS = ("free_height", "thickness", "load_factor", "inv_M", "inv_N")
 GEOMETRY_FIELDS = ("phi", "theta", "travel", "edge_slip", "surface_slip")
 
 
+def pick(number, values):
+    """The value of ``values`` that the integer parameter ``number`` (1, 2, ...) chooses."""
+    return sp.Piecewise(*[(v, sp.Eq(number, k)) for k, v in enumerate(values[:-1], 1)], (values[-1], True))
+
+
 def selectable_disc(number, discs):
     """A disc whose constants are chosen by the integer parameter ``number`` (1, 2, ...)."""
-    def pick(values):
-        return sp.Piecewise(*[(v, sp.Eq(number, k)) for k, v in enumerate(values[:-1], 1)], (values[-1], True))
-
     geometries = [FrictionGeometry.of(d) for d in discs]
-    fields = {f: pick([getattr(d, f) for d in discs]) for f in DISC_FIELDS}
-    geometry = FrictionGeometry(**{f: pick([getattr(g, f) for g in geometries]) for f in GEOMETRY_FIELDS})
+    fields = {f: pick(number, [getattr(d, f) for d in discs]) for f in DISC_FIELDS}
+    geometry = FrictionGeometry(**{f: pick(number, [getattr(g, f) for g in geometries]) for f in GEOMETRY_FIELDS})
     return SimpleNamespace(geometry=geometry, **fields)
 
 
@@ -198,6 +200,12 @@ class PVARDTool(Component):
         mu_s = self.parameter("mu_s", mu_s, min=0.0, max=1.0, description="surface friction coefficient")
         friction_law = friction_law_parameter(self, friction_law)
         load = self.parameter("static_load", static_load, "N", min=0.0, description="WOB carried at rest")
+        # what J discs in parallel carry before they are flat (frictionless; I in series carry the same):
+        # checked by the FMU itself, so that any importer gets the refusal, not a stack flat at rest
+        per_disc = [SpringStack(d, 1, 1).capacity for d in (LDS_SPRINGS if lds else [disc])]
+        capacity = J * (pick(number, per_disc) if lds else per_disc[0])
+        self.require(load <= capacity, "static_load = %g N is more than the stack carries before it is flat, %g N "
+                     "(J = %g discs in parallel); allowed range [0, %g] N", load, capacity, J, capacity)
         mass = self.parameter("sprung_mass", sprung_mass, "kg", min=0.0, min_open=True, description="top mass")
         self.s_rel_offset = self.parameter("s_rel_offset", 0.0, "m",
                                            description="elongation at t = 0 beyond the static one (flange_b.s - flange_a.s)")

@@ -80,7 +80,7 @@ def check_value(system, name, value):
     """``value`` of parameter ``name`` as the model takes it (int for an Integer), or ValueError."""
     known = declared(check_system(system))
     if name not in known:
-        raise ValueError(f"{system} has no parameter {name!r}; it has {', '.join(top_level(system))} "
+        raise ValueError(f"{system} has no parameter {shown(name)}; it has {', '.join(top_level(system))} "
                          "(and the paths of its components' parameters, e.g. top.s_start)")
     return check_declared(known[name], value)
 
@@ -204,7 +204,9 @@ def check_points(system, points):
 
 
 def _shown(point):
-    return ", ".join(f"{n} = {shown(v)}" for n, v in point.items()) if isinstance(point, dict) else shown(point)
+    # a name as long as a page is cut short too
+    return (", ".join(f"{n if len(str(n)) <= 40 else shown(n)} = {shown(v)}" for n, v in point.items())
+            if isinstance(point, dict) else shown(point))
 
 
 def check_time(name, value, *, zero=False):

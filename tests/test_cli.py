@@ -316,3 +316,22 @@ def test_a_replacement_that_cannot_be_instantiated_is_one_line(tmp_path, capsys)
                  "--out", str(tmp_path / "r.csv")]) == 2
     assert re.search(r"nobin.fmu: cannot be instantiated on this machine \(Cannot find shared library",
                      capsys.readouterr().err)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("a = " + "[" * 2000 + "]" * 2000 + "\n", r"nested deeper than a configuration can be"),  # not RecursionError
+    ('system = "CompliantSDS"\n[grid]\n' + "k" * 100_000 + " = [1]\n",
+     r"point 1 of 1 \('kkkkkkkkkkkk\.\.\.kkkkkkkkkkkkk' = 1\): CompliantSDS has no parameter 'kkkkkkkkkkkk\.\.\.kkkkkkkkkkkkk'"),
+])
+def test_a_message_names_its_cause_and_stays_one_line(tmp_path, capsys, text, message):
+    config = tmp_path / "bad.toml"
+    config.write_text(text)
+    assert main(["sweep", str(config), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err) and len(err) < 1000
+
+
+def test_a_damping_ratio_beyond_any_rubber_is_refused_by_name(tmp_path, capsys):
+    # it was refused only at the FMU's initialisation, as "rubber.d = inf"
+    assert main(["simulate", "CompliantSDS", "--set", "zeta=1e308", "--out", str(tmp_path / "z.csv")]) == 2
+    assert "zeta = 1e+308 is outside the allowed range [0, 100]" in capsys.readouterr().err

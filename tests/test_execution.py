@@ -205,7 +205,7 @@ def refused():
 def test_an_address_where_no_dask_scheduler_answers_is_refused_within_seconds(tmp_path, listener):
     address = f"tcp://127.0.0.1:{listener()}"
     started = time.perf_counter()
-    with pytest.raises(ValueError, match=rf"--scheduler {address}: no Dask scheduler answered there within 5 s"):
+    with pytest.raises(ValueError, match=rf"scheduler = '{address}': no Dask scheduler answered there within 5 s"):
         sweep.run("RigidSDS", GRID, scheduler=address, store=tmp_path / "s.csv", progress=False)
     assert time.perf_counter() - started < sweep.CONNECT_TIMEOUT + 1  # a documented margin for the thread's end
     assert not (tmp_path / "s.csv").exists()

@@ -161,7 +161,7 @@ def connect(address):
         return outcome["client"]
     error = outcome.get("error")
     why = "no answer" if error is None else f"{type(error).__name__}: {str(error)[:120]}"
-    raise ValueError(f"--scheduler {address}: no Dask scheduler answered there within {CONNECT_TIMEOUT:g} s ({why})")
+    raise ValueError(f"scheduler = {shown(address)}: no Dask scheduler answered there within {CONNECT_TIMEOUT:g} s ({why})")
 
 
 def _completed(pending, local):

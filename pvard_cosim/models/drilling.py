@@ -15,7 +15,7 @@ from pvard_cosim.physics import (LDS_SPRINGS, DrillString as StringData, Frictio
 from pvard_cosim.physics import excitation
 from pvard_cosim.physics.stack import stack_length
 from pvard_cosim.physics.rig import (FORMATION_DAMPING_RATIO, LDS_STACK_SPACE, LDS_TOP_MASS, LOWER_BODY_MASS, MAX_LOBES,
-                                     MAX_RPM, OPERATING_PLATES, OPERATING_RPM, RAMP, SDS_RUBBERS, WOB_INTERCEPT,
+                                     MAX_RPM, MAX_ZETA, OPERATING_PLATES, OPERATING_RPM, RAMP, SDS_RUBBERS, WOB_INTERCEPT,
                                      WOB_PER_PLATE, damping_coefficient, top_mass, weight_on_bit)
 from pvard_cosim.physics.friction import ENERGY, STUDY
 from pvard_cosim.physics.rubber import lab_damping_coefficient
@@ -164,7 +164,7 @@ class RubberDamper(Damper):
 
     def __init__(self, name, zeta=0.15, stiffness=1e5, mass=100.0, rubbers=3, engaged=True):
         PartialTwoFlanges.__init__(self, name)
-        zeta = self.parameter("zeta", zeta, min=0.0, description="damping ratio of one rubber")
+        zeta = self.parameter("zeta", zeta, min=0.0, max=MAX_ZETA, description="damping ratio of one rubber")
         n = self.parameter("rubbers", rubbers, min=1, integer=True, description="rubbers in series")
         k = self.parameter("stiffness", stiffness, "N/m", min=0.0, min_open=True, description="equivalent stiffness")
         m = self.parameter("mass", mass, "kg", min=0.0, min_open=True, description="equivalent mass")
@@ -195,7 +195,7 @@ class PVARDTool(Component):
             length = stack_length(disc, I, J)
             self.require(length <= LDS_STACK_SPACE, "the stack of I = %g x J = %g springs is %g m long; the LDS tool "
                          f"holds {LDS_STACK_SPACE:g} m (5 in)", I, J, length)
-        zeta = self.parameter("zeta", zeta, min=0.0, description="rubber damping ratio")
+        zeta = self.parameter("zeta", zeta, min=0.0, max=MAX_ZETA, description="rubber damping ratio")
         mu_e = self.parameter("mu_e", mu_e, min=0.0, max=1.0, description="edge friction coefficient")
         mu_s = self.parameter("mu_s", mu_s, min=0.0, max=1.0, description="surface friction coefficient")
         friction_law = friction_law_parameter(self, friction_law)

@@ -9,7 +9,8 @@ from types import SimpleNamespace
 
 from pvard_cosim.blocks import Component
 from pvard_cosim.physics import spring
-from pvard_cosim.physics.rig import LDS_RUBBERS, LDS_STROKE_LIMIT, LDS_TOP_MASS, MAX_RPM, RAMP, OPERATING_PLATES, OPERATING_RPM
+from pvard_cosim.physics.rig import (LDS_RUBBERS, LDS_STROKE_LIMIT, LDS_TOP_MASS, MAX_RPM, MAX_ZETA, OPERATING_PLATES,
+                                     OPERATING_RPM, RAMP)
 
 from pvard_cosim.physics.friction import ENERGY
 
@@ -85,7 +86,7 @@ def compliant_parameters(system):
     """The parameters a system with the p-VARD tool declares after its stack and its weight on
     bit, in this order (the FMUs' value references follow it): zeta, the rock's, the stack's
     friction (mu_e, mu_s, the law) and the bit's contact."""
-    zeta = system.parameter("zeta", 0.15, min=0.0, description="rubber damping ratio")
+    zeta = system.parameter("zeta", 0.15, min=0.0, max=MAX_ZETA, description="rubber damping ratio")
     rock = rock_parameters(system)
     mu_e = system.parameter("mu_e", 0.0, min=0.0, max=1.0, description="edge friction coefficient")
     mu_s = system.parameter("mu_s", 0.0, min=0.0, max=1.0, description="surface friction coefficient")

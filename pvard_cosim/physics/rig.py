@@ -25,6 +25,9 @@ MAX_RPM = 20000.0
 # Revolutions over which the rock's motion rises from rest (BitRock): one is enough to start the
 # bit-formation mode (~13 kHz) without a ring at every speed the models accept.
 RAMP = 1.0
+# The largest rubber damping ratio a model accepts: the study's rubbers run 0.05-1 (critical); a
+# hundred times critical is no rubber, and beyond ~1e150 the damping coefficient is not finite.
+MAX_ZETA = 100.0
 MAX_LOBES = 12  # rock excitations per revolution a model accepts (1 in the study; a bit's cutters)
 
 SDS_SPEEDS = (300.0, 600.0)  # the SDS "only has two rotary speeds" (start of chapter 6)

@@ -77,6 +77,9 @@ def _read(path):
         raise ValueError(f"{path}: is a folder, not a TOML file") from None
     except OSError as error:
         raise ValueError(f"{path}: cannot read it ({error.strerror or error})") from None
+    except RecursionError:
+        raise ValueError(f"{path}: nested deeper than a configuration can be (arrays or tables within each other "
+                         "hundreds deep)") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise ValueError(f"{path}: not valid TOML ({error})") from None
 

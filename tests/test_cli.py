@@ -89,7 +89,7 @@ CLI_CASES = [
     (["map", "CompliantSDS", "--x-range", "-5", "600"], r"--x-range \(-5, 600\): rpm = -5 is outside the allowed"),
     (["simulate", "CompliantSDS", "--set", "I=2.5", "--stop-time", "0.01"], r"I = 2.5 must be a whole number"),
     (["simulate", "CompliantSDS", "--set", "I=inf"], r"I = inf is outside the allowed range"),
-    (["simulate", "CompliantSDS", "--set", "zeta=-1"], r"zeta = -1 is outside the allowed range \[0, inf\)"),
+    (["simulate", "CompliantSDS", "--set", "zeta=-1"], r"zeta = -1 is outside the allowed range \[0, 100\]"),
     (["simulate", "CompliantLDS", "--set", "spring=7"], r"spring = 7 is outside the allowed range \[1, 4\]"),
     (["simulate", "CompliantSDS", "--stop-time", "inf"], r"stop_time = inf must be a finite time"),
     (["simulate", "CompliantSDS", "--reference", "--stop-time", "-1"], r"stop_time = -1.0 must be a finite time"),

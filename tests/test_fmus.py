@@ -166,7 +166,7 @@ def test_top_drive_accelerates_by_newtons_law(instance):
 @pytest.mark.parametrize("name, values, message", [
     ("CompliantSDS", {"I": 0}, 'variable "I" = 0 is outside the allowed range [1, inf]'),
     ("CompliantSDS", {"plates": -1}, 'variable "plates" = -1 is outside the allowed range [0, inf]'),
-    ("CompliantSDS", {"zeta": -0.1}, 'variable "zeta" = -0.1 is outside the allowed range [0, inf]'),
+    ("CompliantSDS", {"zeta": -0.1}, 'variable "zeta" = -0.1 is outside the allowed range [0, 100]'),
     ("CompliantSDS", {"mu_e": 1.5}, 'variable "mu_e" = 1.5 is outside the allowed range [0, 1]'),
     ("CompliantLDS", {"wob": 2e5}, 'variable "wob" = 200000 is outside the allowed range [0, 100000]'),
     ("CompliantLDS", {"spring": 5}, 'variable "spring" = 5 is outside the allowed range [1, 4]'),

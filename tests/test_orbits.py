@@ -144,7 +144,7 @@ def test_shooting_that_does_not_converge_says_so():
     (dict(rpm=300.0), r"rpm = 300.0 must be a range \(low, high\)"),
     (dict(parameters={"rpm": 300.0}), "rpm is the continuation's parameter"),
     (dict(engine="cvode"), r"engine = 'cvode' is not one of fmu, reference"),
-    (dict(parameters={"zeta": -1.0}), r"zeta = -1 is outside the allowed range \[0, inf\)"),
+    (dict(parameters={"zeta": -1.0}), r"zeta = -1 is outside the allowed range \[0, 100\]"),
 ])
 def test_bad_input_to_the_response_is_refused_before_any_work(options, message):
     with pytest.raises(ValueError, match=message):

@@ -33,7 +33,7 @@ def test_every_entry_point_names_the_systems_there_are(system, message):
     ({"I": 2.5}, r"I = 2.5 must be a whole number in \[1, 2147483647\]"),
     ({"I": "20"}, r"I = '20' must be a whole number in \[1, 2147483647\]"),
     ({"I": True}, r"I = True must be a whole number"),
-    ({"zeta": INF}, r"zeta = inf is outside the allowed range \[0, inf\)"),
+    ({"zeta": INF}, r"zeta = inf is outside the allowed range \[0, 100\]"),
     ({"zeta": NAN}, r"zeta = nan is outside the allowed range"),
     ({"rpm": 1e9}, r"rpm = 1e\+09 is outside the allowed range \[0, 20000\]"),
     ({"mu_e": 5}, r"mu_e = 5 is outside the allowed range \[0, 1\]"),

@@ -38,7 +38,7 @@ def test_the_system_fmus_reproduce_the_independent_reference(system):
 @pytest.mark.parametrize("parameters, message", [
     ({"speed": 100.0}, "CompliantSDS has no parameter 'speed'"),
     ({"I": 0}, r"I = 0 is outside the allowed range \[1, 2147483647\]"),
-    ({"zeta": -1.0}, r"zeta = -1 is outside the allowed range \[0, inf\)"),
+    ({"zeta": -1.0}, r"zeta = -1 is outside the allowed range \[0, 100\]"),
     ({"rpm": -5.0}, r"rpm = -5 is outside the allowed range \[0, 20000\]"),
 ])
 def test_bad_parameters_are_refused_before_any_work(parameters, message):

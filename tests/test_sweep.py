@@ -211,8 +211,9 @@ def test_a_fast_excitation_point_settles_within_the_row_budget():
 
 
 def test_a_point_that_fails_is_kept_with_its_error_and_the_sweep_goes_on(tmp_path):
-    # Jacobi at 1 ms diverges on the rigid system (validation.md); the default master does not
-    table = sweep.run("RigidSDS", {"rpm": [3000.0]}, master="jacobi", step=1e-3, store=tmp_path / "rigid.csv",
+    # Jacobi at 0.2 ms (100 samples a revolution at 3000 rpm) diverges on the rigid system
+    # (validation.md); the default master does not
+    table = sweep.run("RigidSDS", {"rpm": [3000.0]}, master="jacobi", step=2e-4, store=tmp_path / "rigid.csv",
                       progress=False)
     row = table.iloc[0]
     assert "diverged" in row["error"] and not row["converged"] and np.isnan(row["x_top_amplitude"])
@@ -310,6 +311,12 @@ def test_a_screened_setting_that_may_fold_is_not_known_only_where_its_folds_coul
 def test_an_api_argument_of_the_wrong_kind_is_refused_by_name(options, message):
     with pytest.raises(ValueError, match=message):
         sweep.run("CompliantSDS", {"rpm": [0.0]}, progress=False, **options)
+
+
+def test_a_step_no_point_would_run_at_is_refused():
+    # a TOML step = 10.0 ran every point at its sampling step while the store's record said 10 s
+    with pytest.raises(ValueError, match=r"step = 10 s is coarser than any point samples \(at most 0.002 s"):
+        sweep.run("CompliantSDS", {"rpm": [300.0]}, step=10.0, progress=False)
 
 
 def test_enough_must_be_a_group_and_a_test():

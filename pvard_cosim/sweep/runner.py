@@ -78,6 +78,8 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
     if len(points) > MAX_POINTS:
         raise ValueError(f"more than {MAX_POINTS:.0e} points: split the sweep")
     points = check_points(system, points)  # refused before any work
+    if step is not None:
+        _check_step_is_used(system, points, step)
     own = set(DEFAULTS[system]) | set(start_names(system))
     foreign = sorted({n for p in points for n in p} - own)
     if foreign:  # else every point would fail in its first call of modes or periodic_start
@@ -168,6 +170,23 @@ def run_points(system, points, *, master=MASTER, step=None, engine="cosimulation
         if results:
             results.judged(table)
     return table
+
+
+def _check_step_is_used(system, points, step):
+    """Refuse a ``step`` coarser than every excited point samples: each would run at its own
+    sampling step (:func:`~pvard_cosim.master.excitation.sampling_step`), and the store's record
+    of what made its rows would say a step no row ran at."""
+    from ..master.excitation import SAMPLES
+    from ..physics.excitation import period
+
+    excited = [{**DEFAULTS[system], **p} for p in points]
+    excited = [p for p in excited if p["rpm"] > 0 and p["amplitude"] != 0]
+    if excited:
+        coarsest = max(period(p["rpm"] * p["lobes"]) / SAMPLES for p in excited)
+        if step > coarsest:
+            raise ValueError(f"step = {step:g} s is coarser than any point samples (at most {coarsest:.3g} s: "
+                             f"{SAMPLES} samples a revolution): no point would run at it; give step <= "
+                             f"{coarsest:.3g} s, or leave it to the master")
 
 
 def _table(rows, names):

@@ -44,7 +44,7 @@ STAGES = (
     Stage("figure34", "Figure 34: excitation amplitude", "figures", "figure34", revision=3),
     Stage("figure35", "Figure 35: spring stacking", "figures", "figure35", revision=3),
     Stage("figure36", "Figure 36: weight on bit", "figures", "figure36", revision=3),
-    Stage("rigid", "Rigid against compliant string", "figures", "rigid_vs_compliant", revision=2),
+    Stage("rigid", "Rigid against compliant string", "figures", "rigid_vs_compliant", revision=3),  # 3: refined peaks
     Stage("responses", "Where a curve folds: every stable orbit", "figures", "responses",
           ("figure33", "figure34", "figure35", "figure36")),
     Stage("validation", "Validation against the reference ODE", "figures", "validation"),

@@ -80,9 +80,10 @@ def claims(context, report, done):
                  "`friction_law = 1`", "chapter 5", "", "disputed: eq. xxv counts the surface friction once per disc in "
                  "series (I times); each nested interface is pressed by its group's load (docs/friction.md in the "
                  "repository derives it)"])
-    report.text("Each claim with our number, where it was computed, and a verdict by the rule it states. Peaks are "
-                "the largest of every stable orbit found at a setting: its settled runs and, where its curve folds, "
-                "the stable branches the continuation followed (an unsettled run is no value).")
+    report.text("Each claim with our number, where it was computed, and a verdict by the rule it states. A peak is "
+                "the largest stable orbit at a setting: where its curve folds, on the branches the continuation "
+                "followed; elsewhere its largest settled run refined by continuation between the grid speeds beside "
+                "it (an unsettled run is no value).")
     report.table(["the study", "ours", "configuration", "the operating point was inferred from it", "verdict"], rows,
                  verdicts=4)
 

@@ -155,6 +155,7 @@ def rigid_vs_compliant(context, report):
 
     from .. import plots, sweep
     from ..modes import modes
+    from .peaks import curve_peaks
 
     speeds = RIGID_QUICK if context.quick else RIGID_SPEEDS
     tables, rows = [], []
@@ -166,12 +167,12 @@ def rigid_vs_compliant(context, report):
         tables.append(table.assign(system=system))
         mode = modes(system, base).iloc[0]
         settled = table[table["converged"].astype(bool)]  # an unsettled run is no peak
-        top = settled.loc[settled["x_top_amplitude"].idxmax()] if len(settled) else None
+        sample = settled.loc[settled["x_top_amplitude"].idxmax()] if len(settled) else None
+        (top,) = curve_peaks(context.out / f"rigid_vs_compliant_{system}.csv", table, ["plates"], system).values()
         rows.append([system, f"{mode['omega']:.0f} rad/s = {mode['rpm']:.0f} rpm",
-                     f"{top['rpm']:.0f}" if top is not None else "none settled",
-                     f"{top['x_top_amplitude'] * 1e3:.2f}" if top is not None else "-",
-                     f"{top['F_bit_min'] / 1e3:.3g} to {top['F_bit_max'] / 1e3:.3g}" if top is not None else "-",
-                     f"{_at(table, max(speeds)) * 1e3:.3g}"])
+                     f"{top[1]:.0f}" if top else "none settled", f"{top[0] * 1e3:.2f}" if top else "-",
+                     f"{sample['F_bit_min'] / 1e3:.3g} to {sample['F_bit_max'] / 1e3:.3g} (at {sample['rpm']:.0f} rpm)"
+                     if sample is not None else "-", f"{_at(table, max(speeds)) * 1e3:.3g}"])
     png = plots.sweep_figure(pd.concat(tables, ignore_index=True), context.out / "rigid_vs_compliant.png",
                              f"Rigid vs compliant string ({PLATES} plates, a = 0.5 mm)", "system", system=True,
                              speeds=SDS_SPEEDS)
@@ -179,7 +180,7 @@ def rigid_vs_compliant(context, report):
                   f"string with the p-VARD tool (I = 20, J = 1), both at {PLATES} plates",
                   "rigid_vs_compliant_RigidSDS.csv")
     report.table(["system", "lowest natural frequency", "resonance [rpm]", "peak amplitude [mm]",
-                  "bit force at the peak [kN]", f"amplitude at {max(speeds)} rpm [mm]"], rows)
+                  "bit force at the largest settled run [kN]", f"amplitude at {max(speeds)} rpm [mm]"], rows)
     report.text("The tool moves the string's resonance from far above the SDS's speeds into them, and isolates the "
                 "top above about 1.4 times its natural frequency: the study's conclusion. The rigid string's peak is "
                 "bounded only by the string's 1 % damping (a real bit would bounce first: `contact = 1`).")

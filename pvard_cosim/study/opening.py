@@ -7,7 +7,7 @@ from ..advisor import RIGS
 from ..physics import SPRINGS, formation_stiffness, spring, top_mass, weight_on_bit
 from ..physics.rig import LDS_STACK_SPACE, LDS_STROKE_LIMIT, LDS_TOP_MASS, LOWER_BODY_MASS, DrillString
 from ..physics.units import INCH
-from .operating_point import INFERRED, PLATES
+from .operating_point import PLATES
 
 STUDY = ("*Study of Belleville Springs and Bond Graph Analysis of Passive Vibration Assisted Rotary Drilling "
          "Tool* (Memorial University, Drilling Technology Laboratory)")
@@ -42,13 +42,19 @@ def what_was_simulated(report):
                          f"{string.length / INCH:g} in, {string.mass:g} kg: k = {string.stiffness:.3g} N/m, "
                          f"bit {string.lumped_mass:.2f} kg (a third)", "the SDS's (the study gives none)"],
         ["formation", f"a flat punch on concrete: {formation_stiffness():.3g} N/m", "the SDS's"],
-        ["disc springs", _disc(SDS_DISC), "Table 6: " + "; ".join(_disc(name) for name in lds_springs)],
+        ["disc springs", _disc(SDS_DISC), f"Table 6's {lds_springs[0]} to {lds_springs[-1]}: "
+                                          f"{spring(lds_springs[0]).outer_diameter / INCH:g} x "
+                                          f"{spring(lds_springs[0]).inner_diameter / INCH:g} in, h/t "
+                                          f"{min(spring(n).h_over_t for n in lds_springs):.2f}-"
+                                          f"{max(spring(n).h_over_t for n in lds_springs):.2f}"],
         ["rubbers", f"{sds.rubbers} lab rubbers in series (eq. xii)", f"{lds.rubbers} neoprene rings in series (eq. xii)"],
         ["tool limits", "the stack's flat and lift-off", f"{LDS_STACK_SPACE / INCH:g} in of stack space, "
                                                           f"{LDS_STROKE_LIMIT * 1e3:g} mm of travel"],
     ])
-    report.text(f"Operating point of Figures 33-35: {INFERRED} The claims marked *inferred from* below are the ones "
-                "it was chosen by.")
+    report.text(f"Operating point of Figures 33-35 (inferred: the study gives neither the plates nor which "
+                f"stiffness and mass its eq. xii means; the readings stage ranks the choices): I = 20, J = 1, {PLATES} "
+                "plates, eq. xii with the stack's tangent stiffness and the top mass, a = 0.5 mm. The claims marked "
+                "*inferred from* below are the ones it was chosen by.")
 
 
 def settings_to_use(report, answers, missing):

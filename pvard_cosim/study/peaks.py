@@ -17,9 +17,9 @@ SETTING = ("I", "J", "plates", "zeta", "amplitude")
 MAX_ORBITS = 60  # orbits a refinement follows at most: it spans two grid steps
 
 
-def curve_peaks(store, table, names):
-    """{values of ``names``: (amplitude [m], rpm) or None} per curve of the sweep ``table`` kept
-    in ``store``, in the order of the values."""
+def curve_peaks(store, table, names, system=SYSTEM):
+    """{values of ``names``: (amplitude [m], rpm) or None} per curve of ``system``'s sweep
+    ``table`` kept in ``store``, in the order of the values."""
     followed = {}
     for token, found in FollowedCurves(store).results.items():
         setting = json.loads(token)
@@ -35,14 +35,14 @@ def curve_peaks(store, table, names):
             setting = {n: float(group[n].iloc[0]) for n in SETTING if n in group}
             token = json.dumps({**setting, "sample": list(top)}, sort_keys=True)
             if token not in known:
-                known[token] = list(refined(group, setting, top))
+                known[token] = list(refined(system, group, setting, top))
                 write_text(cache, json.dumps(known))  # each as it is found: a stopped stage keeps them
             top = tuple(known[token])
         peaks[values] = top
     return peaks
 
 
-def refined(group, setting, top):
+def refined(system, group, setting, top):
     """``top`` (amplitude, rpm), the largest settled sample of a curve no continuation followed,
     against the largest stable orbit between the settled grid speeds either side of it."""
     from ..orbits import frequency_response
@@ -54,7 +54,7 @@ def refined(group, setting, top):
     if not low < high:
         return top
     try:
-        orbits = frequency_response(SYSTEM, rpm=(low, high), parameters=setting, max_points=MAX_ORBITS)
+        orbits = frequency_response(system, rpm=(low, high), parameters=setting, max_points=MAX_ORBITS)
     except (NotConverged, RuntimeError):  # the sample stands: it is a settled orbit
         return top
     stable = orbits[orbits["stable"].astype(bool)]

@@ -142,8 +142,8 @@ QUOTES = [
     ("docs/results.md", "is the curve's peak, {} mm at {} rpm", [(F33, ("0.05",), PEAK), (F33, ("0.05",), AT)]),
     ("README.md", "the upper one its peak, {} mm at {} rpm", [(F33, ("0.05",), PEAK), (F33, ("0.05",), AT)]),
     ("README.md", "a little below it ({} rpm at ζ = 0.15)", [(F33, ("0.15",), AT)]),
-    ("docs/results.md", "at {} rpm ({} and {} mm peaks)", [(F34, ("0.1",), AT), (F34, ("0.1",), PEAK),
-                                                        (F34, ("0.5",), PEAK)]),
+    ("docs/results.md", "near the linearised 296 rpm ({} mm at {} rpm, {} mm at {} rpm)",
+     [(F34, (a,), c) for a in ("0.1", "0.5") for c in (PEAK, AT)]),
     ("docs/results.md", "({} mm at {} rpm; {} mm at {} rpm for 1.4 mm; {} mm at {} rpm for 1.8 mm)",
      [(F34, (a,), c) for a in ("1", "1.4", "1.8") for c in (PEAK, AT)]),
     ("docs/results.md", "J = 1: peaks at {} / {} / {} rpm for I = 15 / 20 / 25 (linearised {} / {} / {})",
@@ -152,6 +152,9 @@ QUOTES = [
      [(F35, ("2", i), AT) for i in ("15", "20", "25")] + [(F35, ("2", i), NATURAL) for i in ("15", "20", "25")]),
     ("docs/results.md", "peaks at {} / {} / {} / {} rpm for 0 / 2 / 4 / 6 plates (linearised {} / {} / {} / {})",
      [(F36, (p,), AT) for p in ("0", "2", "4", "6")] + [(F36, (p,), NATURAL) for p in ("0", "2", "4", "6")]),
+    ("docs/results.md", "with {} mm of top motion", [("Rigid against compliant string", ("RigidSDS",), PEAK)]),
+    ("docs/results.md", "resonates at {} rpm ({} mm) and isolates",
+     [("Rigid against compliant string", ("CompliantSDS",), c) for c in (AT, PEAK)]),
 ]
 
 

@@ -289,3 +289,18 @@ def test_a_component_whose_fmu_lies_outside_the_ssps_folder_is_refused(python_fm
                                                                                      f'"{named}"')], []))
     with pytest.raises(SSPError, match=r"component Gain1: source .* lies outside the SSP's folder"):
         cosimulate(ssd, master="jacobi")
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda ssd: ssd.replace('factor="2.0"', 'factor="abc"'),
+     r"Gain1.y -> Add1.u1's LinearTransformation factor = 'abc' is not a number"),
+    (lambda ssd: ssd.replace('startTime="0.0"', 'startTime="abc"'), r"DefaultExperiment startTime = 'abc' is not a number"),
+    (lambda ssd: ssd.replace('stopTime="0.2"', 'stopTime="soon"'), r"DefaultExperiment stopTime = 'soon' is not a number"),
+])
+def test_a_number_that_is_not_one_names_its_file_and_element(python_fmus, tmp_path, edit, message):
+    # it was "could not convert string to float", with no file or element
+    ssd = system("default", [component("Add1", "Add.fmu", ADD), component("Gain1", "Gain.fmu", GAIN)],
+                 [connection("Gain1", "y", "Add1", "u1", 2.0, 3.0)])
+    path = archive(tmp_path, edit(ssd), {"Add.fmu": python_fmus["Add"], "Gain.fmu": python_fmus["Gain"]})
+    with pytest.raises(SSPError, match=rf"system.ssp: .*{message}"):
+        cosimulate(path, master="jacobi")

@@ -5,7 +5,7 @@ information refused."""
 
 from ...catalog import model_description
 from ..plan import Link
-from .elements import SSPError, _child, _children, _local
+from .elements import SSPError, _child, _children, _local, number
 
 BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
@@ -61,7 +61,8 @@ def _transformation(path, label, connection):
     for transformation in (c for c in connection if _local(c.tag).endswith("Transformation")):
         if _local(transformation.tag) != "LinearTransformation":
             raise SSPError(f"{path}: {label} has a {_local(transformation.tag)}; only LinearTransformation is supported")
-        factor, offset = float(transformation.get("factor", 1.0)), float(transformation.get("offset", 0.0))
+        factor = number(path, f"{label}'s LinearTransformation", "factor", transformation.get("factor", 1.0))
+        offset = number(path, f"{label}'s LinearTransformation", "offset", transformation.get("offset", 0.0))
     return factor, offset
 
 
@@ -89,15 +90,17 @@ def fmu_units(components):
     return found
 
 
-def units_of(element):
+def units_of(element, path="the SSP"):
     """{name: (exponents, factor, offset)} of the ssc:Unit definitions under ``element``'s Units."""
     block = _child(element, "Units")
     found = {}
     for unit in _children(block, "Unit") if block is not None else []:
         base = _child(unit, "BaseUnit")
         attributes = base.attrib if base is not None else {}
-        found[unit.get("name")] = (tuple(int(attributes.get(b, 0)) for b in BASE), float(attributes.get("factor", 1.0)),
-                                   float(attributes.get("offset", 0.0)))
+        where = f"unit {unit.get('name')!r}'s BaseUnit"
+        exponents = tuple(int(number(path, where, b, attributes.get(b, 0))) for b in BASE)
+        found[unit.get("name")] = (exponents, number(path, where, "factor", attributes.get("factor", 1.0)),
+                                   number(path, where, "offset", attributes.get("offset", 0.0)))
     return found
 
 

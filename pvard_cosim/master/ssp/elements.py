@@ -8,6 +8,15 @@ class SSPError(PvardError, ValueError):
     """The SSP cannot be run as it stands; the message names the element."""
 
 
+def number(path, where, name, text):
+    """The attribute ``name`` of element ``where`` (its text ``text``) as a float, or an SSPError
+    naming the file, the element and the attribute."""
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        raise SSPError(f"{path}: {where} {name} = {text!r} is not a number") from None
+
+
 def _local(tag):
     return tag.rsplit("}", 1)[-1]
 

@@ -25,7 +25,7 @@ from ...support.archives import check_members
 from ..instances import unpack_folder
 from ..plan import Plan
 from . import connections
-from .elements import SSPError, _child, _children, _local
+from .elements import SSPError, _child, _children, _local, number
 
 
 COMPONENT_TYPES = {None, "application/x-fmu-sharedlibrary"}
@@ -105,14 +105,14 @@ def _read(path, mtime, size):
         _component(path, folder, element, element.get("name"), components, variables)
     if not components:
         raise SSPError(f"{path}: the system has no components")
-    units = {**connections.fmu_units(components), **connections.units_of(root)}  # the file's own definitions override the FMUs'
+    units = {**connections.fmu_units(components), **connections.units_of(root, path)}  # the file's own definitions override the FMUs'
     for element in elements:
         name = element.get("name")
         connectors += [f"{name}.{c.get('name')}" for c in _connectors(path, element, name, variables[name])]
         bindings[name] = _bindings(path, folder, element, name, variables[name], units)
     links, system_outputs = connections.links_of(path, system, components, variables, units)
     connections.refuse_algebraic_loops(path, links, components, variables)
-    stop_time, step, notes = _experiment(root)
+    stop_time, step, notes = _experiment(root, path)
     return System(path, system.get("name") or root.get("name") or path.stem, components, variables,
                   connections.bonds(links, variables), bindings, connectors, system_outputs, stop_time, step, notes)
 
@@ -234,7 +234,7 @@ def _bindings(path, folder, element, name, variables, units):
                            "the FMU's own names")
         prefix = binding.get("prefix") or ""
         for parameter_set in _parameter_sets(path, folder, binding):
-            local_units = {**units, **connections.units_of(parameter_set)}
+            local_units = {**units, **connections.units_of(parameter_set, path)}
             parameters = _child(parameter_set, "Parameters")
             for parameter in _children(parameters, "Parameter") if parameters is not None else []:
                 label = parameter.get("name", "")
@@ -264,12 +264,12 @@ def _value(path, label, parameter, variable, units):
     raise SSPError(f"{path}: parameter {label} is of type {kind}; Real and Integer values are supported")
 
 
-def _experiment(root):
+def _experiment(root, path):
     """(stop time, step, notes) of the DefaultExperiment: the step from an annotation we know."""
     experiment = _child(root, "DefaultExperiment")
     if experiment is None:
         return None, None, ["the file has no DefaultExperiment"]
-    if float(experiment.get("startTime", 0.0)) != 0.0:
+    if number(path, "DefaultExperiment", "startTime", experiment.get("startTime", 0.0)) != 0.0:
         raise SSPError(f"DefaultExperiment startTime = {experiment.get('startTime')}: runs start at t = 0")
     stop = experiment.get("stopTime")
     step, notes = None, []
@@ -277,10 +277,11 @@ def _experiment(root):
     for annotation in _children(annotations, "Annotation") if annotations is not None else []:
         if annotation.get("type") in STEP_ANNOTATIONS:
             size = next(iter(annotation), None)
-            step = float(size.get("size")) if size is not None and size.get("size") else None
+            step = number(path, "the step annotation", "size", size.get("size")) if size is not None and size.get(
+                "size") else None
         else:
             notes.append(f"annotation {annotation.get('type')!r} ignored")
-    stop_time = float(stop) if stop is not None else None
+    stop_time = number(path, "DefaultExperiment", "stopTime", stop) if stop is not None else None
     if stop_time is not None and not (math.isfinite(stop_time) and stop_time > 0):
         raise SSPError(f"DefaultExperiment stopTime = {stop}: must be a time > 0 s")
     return stop_time, step, notes

@@ -5,6 +5,7 @@
 # in an .ssv with its own unit definitions, implementation="any", no step annotation), FMUs from
 # another toolchain (PythonFMU), and the refusals of what the masters cannot run as written.
 
+import re
 import shutil
 import zipfile
 from pathlib import Path
@@ -304,3 +305,12 @@ def test_a_number_that_is_not_one_names_its_file_and_element(python_fmus, tmp_pa
     path = archive(tmp_path, edit(ssd), {"Add.fmu": python_fmus["Add"], "Gain.fmu": python_fmus["Gain"]})
     with pytest.raises(SSPError, match=rf"system.ssp: .*{message}"):
         cosimulate(path, master="jacobi")
+
+
+@pytest.mark.parametrize("namespace, found", [("", "none"), ('xmlns:ssd="http://example.com/other"', "http://example.com/other")])
+def test_an_ssd_of_another_namespace_is_not_read_as_ssp(tmp_path, namespace, found):
+    ssd = tmp_path / "SystemStructure.ssd"
+    ssd.write_text(f'<?xml version="1.0"?>\n<{"ssd:" if namespace else ""}SystemStructureDescription {namespace} '
+                   f'name="x" version="2.0"/>\n')
+    with pytest.raises(SSPError, match=rf"the root element's namespace is {re.escape(found)}, not SSP's"):
+        cosimulate(ssd, master="jacobi")

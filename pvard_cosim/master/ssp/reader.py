@@ -27,7 +27,7 @@ from ..plan import Plan
 from . import connections
 from .elements import SSPError, _child, _children, _local, number
 
-
+SSD_ROOT = "{http://ssp-standard.org/SSP1/SystemStructureDescription}SystemStructureDescription"
 COMPONENT_TYPES = {None, "application/x-fmu-sharedlibrary"}
 IMPLEMENTATIONS = {None, "any", "CoSimulation"}
 REAL_TYPES = {"Real", "Float64", "Float32"}
@@ -89,6 +89,10 @@ def _read(path, mtime, size):
         raise SSPError(f"{path}: SystemStructure.ssd is not XML: {error}") from None
     if _local(root.tag) != "SystemStructureDescription":
         raise SSPError(f"{path}: the root element is {_local(root.tag)}, not SystemStructureDescription")
+    if root.tag != SSD_ROOT:  # SSP 1.0 and 2.0 both; another namespace is another format, read by chance
+        found = root.tag[1:].split("}", 1)[0] if root.tag.startswith("{") else "none"
+        raise SSPError(f"{path}: the root element's namespace is {found}, not SSP's "
+                       f"{SSD_ROOT[1:].split('}')[0]}: not an SSP SystemStructureDescription")
     system = _child(root, "System")
     if system is None:
         raise SSPError(f"{path}: SystemStructureDescription has no System")

@@ -175,8 +175,10 @@ def test_the_orbits_page_shows_what_its_command_prints(tmp_path):
     # printed digit (the integrator's last bits may differ between machines)
     page = (ROOT / "docs" / "orbits.md").read_text()
     block = re.search(r"```sh\n(pvard-cosim response [^\n]+)\n((?:# [^\n]*\n)+)```", page)
+    # from a neutral folder: in a checkout, -m would import its package, which has no compiled loop
     done = subprocess.run([sys.executable, "-m", "pvard_cosim", *block[1].split()[1:], "--out", str(tmp_path)],
-                          capture_output=True, text=True, check=True)
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-2000:]
     shown = [line[2:] for line in block[2].splitlines()]
     printed = done.stdout.splitlines()[:len(shown)]  # then its cost and the files it wrote
     assert [re.sub(r"\d", "0", s) for s in shown] == [re.sub(r"\d", "0", p) for p in printed]

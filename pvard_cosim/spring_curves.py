@@ -13,7 +13,7 @@ import numpy as np
 from .physics import SPRINGS, DiscSpring, SpringStack
 from .physics.friction import ENERGY, STUDY
 from .physics.units import MM
-from .support.files import write_csv
+from .support.files import write_frame
 
 CURVE_POINTS = 401
 
@@ -149,6 +149,6 @@ def write_figure(number, out):
     table = panels_table(panels)
     out.mkdir(parents=True, exist_ok=True)
     csv = out / f"figure_{number}.csv"
-    write_csv(csv, table)
+    write_frame(csv, table)
     png = plots.spring_panels(table, out / f"figure_{number}.png", TITLES[number])
     return csv, png

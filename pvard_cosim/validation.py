@@ -19,7 +19,7 @@ import pandas as pd
 
 from . import reference
 from .master import MASTERS, Diverged, cosimulate
-from .support.files import write_csv, write_text
+from .support.files import write_frame, write_text
 
 STEPS = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 4e-3)
 OUTPUTS = ("x_top", "delta_stack", "F_bit")
@@ -182,7 +182,7 @@ def report(tables, out):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     table = pd.concat(tables, ignore_index=True)
-    write_csv(out / "validation.csv", table)
+    write_frame(out / "validation.csv", table)
     lines = ["# Co-simulation against the reference ODE", "",
              "Errors are relative to the reference's range of each output; `amplitude` is the error of "
              "half the range of x_top over the last second; `order` the observed convergence order of the "

@@ -12,7 +12,7 @@ from ..errors import Interrupted
 from ..parameters import check_time
 from ..physics import DiscSpring, spring
 from ..physics.units import length
-from ..support.files import write_csv as write_frame
+from ..support.files import write_frame
 from ..support.labels import setting_text
 from .output import (box_text, departures, replacement_tag, response_summary, rig_speeds, steady_summary,
                      writable_file, writable_folder, write_csv, write_text)

@@ -1,7 +1,7 @@
 """The advice stage: each rig's tool settings at its own speeds over its own parts, judged at the
 rig's tolerances (:func:`pvard_cosim.advisor.advise`)."""
 
-from ..support.files import write_csv
+from ..support.files import write_frame
 from ..support.labels import setting_text
 
 # --quick: one setting pair per rig, to try the machinery
@@ -21,7 +21,7 @@ def advice(context, report):
         search = QUICK_SEARCH[system] if context.quick else None
         table = advise(system, settings=search, scheduler=context.scheduler, progress=context.progress,
                        store=context.out / "advice")
-        write_csv(context.out / f"advice_{system}.csv", table)
+        write_frame(context.out / f"advice_{system}.csv", table)
         names, counts = table.attrs["names"], table.attrs
         png = plots.advice_figure(table, context.out / f"advice_{system}.png", names,
                                   f"{rig.title} ({rig.name}, {rig.spoken}): the best settings' p-VARD index")

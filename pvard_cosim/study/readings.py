@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from ..readings import READINGS, equivalent_zeta
-from ..support.files import write_csv
+from ..support.files import write_frame
 from .claims import (AMPLITUDES, CLOSE, FIGURE_36, NEAR, RIGID_STUDY, STUDY_FLAT, STUDY_RPM, flat_above, flat_text,
                      near)
 from .operating_point import PLATES, READING, SYSTEM, natural
@@ -63,7 +63,7 @@ def readings(context, report):
                          f"{mark[checks['flat']]}: {flat_text(found)}", f"{mark[checks['rigid']]}: {rigid:.0f} rad/s",
                          mark[trends], f"{sum(checks.values())} of {len(checks)}", f"{table[-1]['miss']:.1%}"])
     frame = pd.DataFrame(table).sort_values(["reproduced", "miss"], ascending=[False, True], kind="stable")
-    write_csv(context.out / "readings.csv", frame)
+    write_frame(context.out / "readings.csv", frame)
     best = frame.iloc[0]
     report.text("eq. xii, b = 2 zeta sqrt(k m), \"where k and m are equivalent stiffness and mass of the drill string "
                 "model\" (the study, 4.2.3): read as the stack's tangent stiffness and the top mass (`stack`, the "

@@ -45,6 +45,6 @@ def write_text(path, text):
     write_whole(path, lambda temporary: temporary.write_text(text, encoding="utf-8"))
 
 
-def write_csv(path, frame):
+def write_frame(path, frame):
     """A DataFrame as CSV, whole (no index column)."""
     write_whole(path, lambda temporary: frame.to_csv(temporary, index=False))

@@ -192,6 +192,38 @@ def test_ctrl_c_stops_a_long_run_and_keeps_the_rows_done(tmp_path):
     assert len(kept) > 100 and kept["time"].is_monotonic_increasing and np.isfinite(kept["x_top"]).all()
 
 
+def test_sigterm_stops_a_long_run_keeps_its_rows_and_says_so_with_exit_143(tmp_path):
+    out = tmp_path / "long.csv"
+    run = command(tmp_path, "simulate", "CompliantSDS", "--stop-time", "5000", "--no-plot", "--out", str(out))
+    time.sleep(3)
+    run.send_signal(signal.SIGTERM)
+    _, error = run.communicate(timeout=30)
+    assert run.returncode == 143 and error.count("\n") == 1 and error.startswith("pvard-cosim simulate: SIGTERM: "), error
+    kept = pd.read_csv(out)
+    assert len(kept) > 100 and f"interrupted at t = {kept['time'].iloc[-1]:g} s" in error
+
+
+def test_sigterm_while_the_command_starts_is_one_line_and_exit_143(tmp_path):
+    run = started(tmp_path, "simulate", "CompliantSDS", "--stop-time", "30", "--out", str(tmp_path / "r.csv"))
+    time.sleep(0.1)  # the package loads
+    os.killpg(run.pid, signal.SIGTERM)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 143 and "Traceback" not in err and err.count("\n") == 1, err
+    assert not (tmp_path / "r.csv").exists()
+
+
+def test_a_signal_after_the_command_finished_is_said_and_cuts_nothing_short(capfd):
+    # the command's last moments (its handlers gone, the interpreter exiting) ended with rc -15 and no word
+    before = signal.getsignal(signal.SIGTERM)
+    try:
+        assert main(["--version"], last=True) == 0
+        os.kill(os.getpid(), signal.SIGTERM)  # handled at the next bytecode: this process goes on
+        time.sleep(0.01)
+        assert "SIGTERM after the command finished; what it wrote is complete" in capfd.readouterr().err
+    finally:
+        signal.signal(signal.SIGTERM, before)
+
+
 def test_ctrl_c_while_the_command_starts_is_one_line_and_exit_130(tmp_path):
     run = started(tmp_path, "simulate", "CompliantSDS", "--stop-time", "30", "--out", str(tmp_path / "r.csv"))
     time.sleep(0.3)  # the verbs' modules load

@@ -107,8 +107,9 @@ def test_a_signalled_pool_sweep_stops_at_once_keeps_its_rows_and_leaves_no_folde
     signalled = time.perf_counter()
     os.killpg(sweep_run.pid, how)
     _, err = sweep_run.communicate(timeout=60)
-    assert sweep_run.returncode == 130 and time.perf_counter() - signalled < 3, err
-    assert err.strip().splitlines()[-1].startswith("pvard-cosim sweep: interrupted after")
+    assert sweep_run.returncode == 128 + how and time.perf_counter() - signalled < 3, err
+    said = "SIGTERM: " if how == signal.SIGTERM else ""
+    assert err.strip().splitlines()[-1].startswith(f"pvard-cosim sweep: {said}interrupted after")
     assert len(pd.read_csv(tmp_path / "out" / "long.csv")) > 0 and unpacked(tmp) == []
 
 

@@ -9,12 +9,15 @@ import warnings
 import zipfile
 
 import numpy as np
+import pandas as pd
 import pytest
 from fmpy import simulate_fmu
 
 from fmu_helpers import fmu_path
 from pvard_cosim import cosimulate, reference, sweep, validation
+from pvard_cosim.errors import Interrupted
 from pvard_cosim.support.archives import check_members
+from pvard_cosim.support.files import GrowingCSV
 from pvard_cosim.master import Diverged, export_ssp, master_class, plan, simulate_system_fmu
 from pvard_cosim.master.instances import FMUError
 from pvard_cosim.validation import CASES, amplitude
@@ -234,6 +237,42 @@ def test_a_run_ends_at_the_first_check_its_until_accepts():
     assert run["time"].iloc[-1] == pytest.approx(0.06)  # checks at 0.02, 0.04, 0.06 s
     with pytest.raises(ValueError, match="every = None must be a finite time > 0 s"):
         cosimulate("CompliantSDS", stop_time=1.0, until=lambda frame: True)
+
+
+def test_a_run_hands_over_its_rows_as_it_goes_each_once_even_when_a_ctrl_c_cuts_a_stretch(tmp_path):
+    # a long simulate writes its rows as they come (a Ctrl-C then has one stretch left to write);
+    # the Ctrl-C may land while a stretch is being written: it comes again and is written once
+    given, out = [], tmp_path / "rows.csv"
+    rows = GrowingCSV(out)
+
+    def sink(first, columns):
+        given.append((first, len(columns["time"])))
+        rows.append(first, columns)
+        if len(given) == 3:
+            rows.file.write(b"0.5,torn")  # a stretch cut short after its bytes went out
+            raise KeyboardInterrupt
+
+    with pytest.raises(Interrupted) as stopped:
+        cosimulate("CompliantSDS", stop_time=5.0, on_rows=sink)
+    rows.keep()
+    done = stopped.value.result
+    # contiguous stretches of whole slices of the loop, then the third again from where it began
+    assert [first for first, _ in given[:3]] == [0, given[0][1], given[0][1] + given[1][1]]
+    assert given[3][0] == given[2][0] and given[3][0] + given[3][1] == len(done)
+    written = pd.read_csv(out)
+    assert list(written) == list(done) and len(written) == len(done) and written["time"].is_monotonic_increasing
+    assert np.array_equal(written.to_numpy(), done.to_numpy())  # repr of a double reads back the double
+
+
+def test_growing_csv_is_whole_at_its_path_or_not_there(tmp_path):
+    out = tmp_path / "x.csv"
+    rows = GrowingCSV(out)
+    rows.append(0, {"time": np.array([0.0, 0.1]), "v": np.array([1.0, 2.0])})
+    assert not out.exists()  # until kept
+    with pytest.raises(ValueError, match="rows 2 to 4 were never given"):
+        rows.append(5, {"time": np.array([0.5]), "v": np.array([3.0])})
+    rows.drop()
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_a_component_parameter_follows_the_system_parameters_it_is_bound_to():

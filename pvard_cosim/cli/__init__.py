@@ -1,7 +1,7 @@
 """The ``pvard-cosim`` command: one verb per job, mirroring the Python API. The grammar is in
 :mod:`.parser`, one thin function per verb in :mod:`.verbs`, what is written and printed in
 :mod:`.output`; here the one way every verb ends: 0, a user error in one line (exit 2), or a
-Ctrl-C that keeps what was done (exit 130)."""
+Ctrl-C or SIGTERM that keeps what was done (exit 130 or 143)."""
 
 import signal
 import sys
@@ -18,23 +18,36 @@ def _stopped(number, frame):
     short (a CSV of a header and no rows), is ignored until the command ends (kill -9 still works)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    STOPPED.append(number)
     raise KeyboardInterrupt("terminated" if number == signal.SIGTERM else "interrupted")
 
 
-def main(argv=None):
+def _finished(number, frame):
+    """A signal after the verb's work is done (its output complete): said, not a cut-short exit."""
+    print(f"pvard-cosim: {signal.Signals(number).name} after the command finished; what it wrote is complete",
+          file=sys.stderr)
+
+
+STOPPED = []  # the signal that stopped the verb
+
+
+def main(argv=None, last=False):
     """Run one verb: 0 on success; a user error (bad value, file, configuration) or a run that
-    failed is one line on stderr and exit code 2; Ctrl-C keeps what was done, says where, 130."""
+    failed is one line on stderr and exit code 2; Ctrl-C keeps what was done, says where, 130
+    (SIGTERM: 143). ``last``: the process ends after this (the command), so a signal from here
+    on is only said; otherwise (a caller in the same process) its own handlers come back."""
     MADE.clear()
+    STOPPED.clear()
     # (a signal the caller ignores, as a job started in the background ignores Ctrl-C, stays ignored)
     before = {number: signal.signal(number, _stopped) for number in (signal.SIGINT, signal.SIGTERM)
               if signal.getsignal(number) is not signal.SIG_IGN}
     shown, warnings.formatwarning = warnings.formatwarning, _warning
     try:
         return _main(argv)
-    finally:  # a caller in the same process (a test) gets its own handlers back
+    finally:
         warnings.formatwarning = shown
         for number, handler in before.items():
-            signal.signal(number, handler)
+            signal.signal(number, _finished if last else handler)
 
 
 def _warning(message, category, filename, lineno, line=None):
@@ -48,9 +61,9 @@ def _main(argv):
         args = build_parser().parse_args(argv)
     except SystemExit as parsed:  # --help, or a bad argument (one line already printed)
         return parsed.code
-    except KeyboardInterrupt:  # while the verbs' modules load
-        print("pvard-cosim: interrupted while starting; nothing was run", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as stopped:  # while the verbs' modules load
+        print(f"pvard-cosim: {stopped or 'interrupted'} while starting; nothing was run", file=sys.stderr)
+        return stop_code()
     try:
         from .verbs import VERBS
 
@@ -60,9 +73,15 @@ def _main(argv):
         unmake()
         return 2
     except KeyboardInterrupt as stopped:
-        print(f"pvard-cosim {args.verb}: {str(stopped) or 'interrupted'}", file=sys.stderr)
-        return 130
+        by = "SIGTERM: " if STOPPED == [signal.SIGTERM] else ""
+        print(f"pvard-cosim {args.verb}: {by}{str(stopped) or 'interrupted'}", file=sys.stderr)
+        return stop_code()
     return 0
+
+
+def stop_code():
+    """The exit code of a command a signal stopped: 128 + its number (130 for Ctrl-C)."""
+    return 128 + (STOPPED[0] if STOPPED else signal.SIGINT)
 
 
 if __name__ == "__main__":

@@ -2,11 +2,10 @@
 folders it made removed again when it ends in a user error), results written whole, and the
 summaries a terminal reads."""
 
-import csv
 import os
 from pathlib import Path
 
-from ..support.files import writable_target, write_text, write_whole
+from ..support.files import writable_target, write_text
 from ..support.labels import kn, mm, setting_text, value_label
 
 MADE = []  # folders this command made: removed again, if still empty, when it ends in a user error
@@ -54,21 +53,6 @@ def unmake():
         except OSError:  # not empty (something was written), or gone
             pass
     MADE.clear()
-
-
-def write_csv(result, path):
-    """A DataFrame or a structured array (``as_frame=False``) as CSV, one header row of names:
-    written whole or not at all."""
-    def write(temporary):
-        if hasattr(result, "to_csv"):
-            result.to_csv(temporary, index=False)
-            return
-        with open(temporary, "w", newline="") as file:
-            rows = csv.writer(file)
-            rows.writerow(result.dtype.names)
-            rows.writerows(result.tolist())
-
-    write_whole(path, write)
 
 
 def response_summary(table):
@@ -169,6 +153,6 @@ def replacement_tag(replace):
     return f"{names}-{digest.hexdigest()[:8]}"
 
 
-__all__ = ["MADE", "writable_folder", "writable_file", "unmake", "write_csv", "write_text", "departures",
+__all__ = ["MADE", "writable_folder", "writable_file", "unmake", "write_text", "departures",
            "rig_speeds", "steady_summary", "response_summary",
            "box_text", "replacement_tag"]

@@ -2,6 +2,7 @@
 arguments to one call of the Python API, its results written and printed. Each imports only what
 its verb runs (matplotlib only where it draws)."""
 
+import importlib
 import re
 import sys
 from pathlib import Path
@@ -12,10 +13,10 @@ from ..errors import Interrupted
 from ..parameters import check_time
 from ..physics import DiscSpring, spring
 from ..physics.units import length
-from ..support.files import write_frame
+from ..support.files import GrowingCSV, write_frame
 from ..support.labels import setting_text
 from .output import (box_text, departures, replacement_tag, response_summary, rig_speeds, steady_summary,
-                     writable_file, writable_folder, write_csv, write_text)
+                     writable_file, writable_folder, write_text)
 from .parser import FRICTION_LAW_NAMES
 
 DEFAULT_STOP_TIME = 5.0  # s, of a system's run
@@ -102,17 +103,26 @@ def cmd_simulate(args):
                          "name the CSV (e.g. result.csv), or give --no-plot")
     if not ssp:
         print(departures(args.system, parameters))
+    as_frame = args.plot or not ssp  # a DataFrame only to summarise or draw: pandas' import is most of a short run's start
+    if as_frame:
+        importlib.import_module("pandas")  # before the run: after a Ctrl-C, nothing is left to load
+    rows = GrowingCSV(out)  # written as the run goes: a Ctrl-C has only its last stretch to write
     try:
         if args.reference:
             result = reference.solve(args.system, stop_time=stop_time, parameters=parameters)
-        else:  # a DataFrame only to summarise or draw: pandas' import is most of a short run's start
+        else:
             result = cosimulate(args.system, master=args.master, step=args.step, stop_time=stop_time,
-                                parameters=parameters, tolerance=args.tolerance, as_frame=args.plot or not ssp,
-                                output=args.output, replace=dict(args.replace or []))
+                                parameters=parameters, tolerance=args.tolerance, as_frame=as_frame,
+                                output=args.output, replace=dict(args.replace or []), on_rows=rows.append)
     except Interrupted as stopped:  # keep what was done
-        write_csv(stopped.result, out)
+        rows.append(0, stopped.result)
+        rows.keep()
         raise Interrupted(f"{stopped}; the rows up to then are in {out}", stopped.result) from None
-    write_csv(result, out)
+    except BaseException:
+        rows.drop()
+        raise
+    rows.append(0, result)
+    rows.keep()
     print(out)
     if not ssp:
         print(steady_summary(result, args.system, parameters))
@@ -261,7 +271,7 @@ def cmd_advise(args):
     print(best[columns].rename(columns={"rubber_damping": "b [N s/m]", "stack_height": "stack [mm]"})
           .to_string(index=False, float_format=lambda v: f"{v:.4g}", max_colwidth=100))
     csv, verdicts = out / f"advice_{args.system}.csv", out / f"advice_{args.system}.md"
-    write_csv(table, csv)
+    write_frame(csv, table)
     write_text(verdicts, "".join(f"{line}\n\n" for line in said))
     print(csv)
     print(verdicts)

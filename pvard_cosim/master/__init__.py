@@ -23,7 +23,7 @@ from .ssp import read as read_ssp
 
 def cosimulate(system, *, master=DEFAULT, step=None, stop_time=None, parameters=None, tolerance=None,
                extrapolation=None, output_interval=None, until=None, every=None, as_frame=True, output=None,
-               replace=None):
+               replace=None, on_rows=None):
     """Co-simulate ``system``'s component FMUs; a DataFrame with ``time``, the system outputs
     (``x_top``, ``delta_stack``, ``F_bit``, ...: the names and meaning of the system FMU) and,
     cumulative from t = 0 [J], ``energy_residual`` (the coupling's energy residual: zero for a
@@ -36,7 +36,9 @@ def cosimulate(system, *, master=DEFAULT, step=None, stop_time=None, parameters=
     ends at the first check that returns true (or at ``stop_time``). A run that blows up, does not
     converge, or whose coupling creates energy no source explains raises :class:`Diverged`.
     ``as_frame=False``: the same columns as a NumPy structured array, as ``fmpy.simulate_fmu``
-    returns its result (no attrs; pandas is not imported).
+    returns its result (no attrs; pandas is not imported). ``on_rows(first, columns)`` is given
+    the rows as they are computed, a stretch at a time (``first``: the index of its first row; a
+    stretch may come again after a Ctrl-C), e.g. to write a long run as it goes.
 
     ``system`` may also be the path of an SSP archive or a SystemStructure.ssd (any tool's, SSP
     1.0 or 2.0): ``parameters`` are then ``component.variable`` names over the file's bindings,
@@ -60,7 +62,7 @@ def cosimulate(system, *, master=DEFAULT, step=None, stop_time=None, parameters=
         check_run(stop_time, output_interval, step or kind.default_step)
         the_plan = plan_of(described, parameters, output)
         return _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, master,
-                    as_frame, described.notes)
+                    as_frame, on_rows, described.notes)
     if output is not None:
         raise ValueError(f"output = {output!r}: a system's outputs are fixed ({system}); output names the variables "
                          "to record of an SSP")
@@ -72,7 +74,7 @@ def cosimulate(system, *, master=DEFAULT, step=None, stop_time=None, parameters=
     if notes:
         warnings.warn("; ".join(notes), stacklevel=2)
     result = _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, master,
-                  as_frame, notes)
+                  as_frame, on_rows, notes)
     warn_outside(system, values, result)
     return result
 
@@ -89,19 +91,20 @@ def simulate_system_fmu(system, *, stop_time, parameters=None, output_interval=N
                                "output_interval")
     check_rows(stop_time, output_interval)
     result = _run(master_class(DEFAULT), system_plan(system, values), output_interval, None, None, None, stop_time,
-                  until, every, "system FMU", as_frame)
+                  until, every, "system FMU", as_frame, None)
     warn_outside(system, values, result)
     return result
 
 
 def _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, name, as_frame,
-         notes=()):
+         on_rows, notes=()):
     if until is not None:
         check_time("every", every)
     runner = kind(the_plan, step, tolerance, extrapolation, output_interval)
     columns_of = _columns(the_plan, runner)
     # until reads a copy of the times: the runner's buffer goes on being written
-    times, records = runner.run(stop_time, until and (lambda t, r: until(columns_of(t.copy(), r))), every)
+    times, records = runner.run(stop_time, until and (lambda t, r: until(columns_of(t.copy(), r))), every,
+                                on_rows and (lambda first, t, r: on_rows(first, columns_of(t, r))))
     result = (_frame if as_frame else _structured)(columns_of(times, records))
     if runner.interrupted:
         raise Interrupted(f"{the_plan.system}: interrupted at t = {times[-1]:g} s of {stop_time:g} s", result)

@@ -65,11 +65,13 @@ class Master:
         self.energies = Energies(self.coupled)
         self.wall_time = 0.0
 
-    def run(self, stop_time, until=None, every=None):
+    def run(self, stop_time, until=None, every=None, on_rows=None):
         """Times and recorded rows from 0 to ``stop_time``, or to the first check (every
         ``every`` seconds of simulated time) at which ``until(times, rows)`` is true. Each
         row holds the recorded values, then the energies of each bond (:mod:`.energy`); every
-        stretch between two returns of the loop is checked against them."""
+        stretch between two returns of the loop is checked against them. ``on_rows(first,
+        times, rows)`` is given each stretch as it is recorded, ``first`` the index of its first
+        row (after a Ctrl-C the last stretch may come again, from where it was sent before)."""
         if not (math.isfinite(stop_time) and stop_time > 0):
             raise ValueError(f"stop_time = {stop_time} must be a finite time > 0 s")
         started = clock.perf_counter()
@@ -77,7 +79,7 @@ class Master:
         capacity = min(int(stop_time / self.output_interval) + 2, CHUNK)
         times, rows = np.empty(capacity), np.empty((capacity, c.width))
         c.start(times, rows)
-        filled, judged = 1, 0  # rows recorded; the first of the stretch not yet judged by its energy
+        filled, judged, sent = 1, 0, 0  # rows recorded; the first not yet judged by its energy; not yet sent
         check = every if until else stop_time
         self.interrupted = False
         while True:
@@ -93,6 +95,9 @@ class Master:
                 if filled - judged > ENERGY_WINDOW:
                     self.energies.check(times[judged:filled], rows[judged:filled])
                     judged = filled - 1
+                if on_rows:
+                    on_rows(sent, times[sent:filled], rows[sent:filled])
+                    sent = filled
                 t = c.time
                 if t >= stop_time * (1 - 1e-12) or (until and t >= check and until(times[:filled], rows[:filled])):
                     break
@@ -103,6 +108,8 @@ class Master:
                 break
         if filled < 0:  # interrupted before the full buffers were grown: their rows are all recorded
             filled = -1 - filled
+        if on_rows and self.interrupted:
+            on_rows(sent, times[sent:filled], rows[sent:filled])
         if filled - judged > 2 and filled > ENERGY_WINDOW:  # the last stretch, at full length
             self.energies.check(times[filled - 1 - ENERGY_WINDOW:filled], rows[filled - 1 - ENERGY_WINDOW:filled])
         self.wall_time = clock.perf_counter() - started

@@ -2,8 +2,12 @@
 replaces it in one rename, so that a kill leaves the old file or the new, never a torn one; and
 only over what is ours to replace: a regular file, or nothing yet."""
 
+import csv
+import io
 import os
 from pathlib import Path
+
+import numpy as np
 
 
 def writable_target(path, name=""):
@@ -33,7 +37,7 @@ def write_whole(path, write):
     first). The temporary name is this process's own (two runs writing the same path do not share
     one), and it is removed if ``write`` fails."""
     path = writable_target(path)
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    temporary = _temporary(path)
     try:
         write(temporary)
         os.replace(temporary, path)
@@ -48,3 +52,47 @@ def write_text(path, text):
 def write_frame(path, frame):
     """A DataFrame as CSV, whole (no index column)."""
     write_whole(path, lambda temporary: frame.to_csv(temporary, index=False))
+
+
+class GrowingCSV:
+    """A CSV written as its rows arrive, whole or not at all: a long run's rows go to this
+    process's temporary beside ``path`` as they are computed, so that after a Ctrl-C only the
+    last stretch is left to write; :meth:`keep` renames it to ``path``, :meth:`drop` removes it.
+    Rows are numbered: a stretch that comes again (a Ctrl-C between writing it and counting it)
+    is written once."""
+
+    def __init__(self, path):
+        self.path = writable_target(path)
+        self.temporary = _temporary(self.path)
+        self.file = open(self.temporary, "wb")
+        self.mark = (0, 0)  # the bytes and the rows written whole: set together, after a stretch
+
+    def append(self, first, columns):
+        """Rows ``first``, ``first + 1``, ... as {name: column} (or a DataFrame or a structured
+        array): those not written yet are."""
+        names = list(getattr(columns, "dtype", None) and columns.dtype.names or columns)
+        offset, count = self.mark
+        if count < first:
+            raise ValueError(f"{self.path}: rows {count} to {first - 1} were never given")
+        values = [np.asarray(columns[name])[count - first:].tolist() for name in names]
+        text = io.StringIO()
+        rows = csv.writer(text, lineterminator="\n")
+        if offset == 0:
+            rows.writerow(names)
+        rows.writerows(zip(*values))
+        self.file.seek(offset)  # past what a stretch cut short by a Ctrl-C left
+        self.file.truncate()
+        self.file.write(text.getvalue().encode())
+        self.mark = (self.file.tell(), count + len(values[0]))
+
+    def keep(self):
+        self.file.close()
+        os.replace(self.temporary, self.path)
+
+    def drop(self):
+        self.file.close()
+        self.temporary.unlink(missing_ok=True)
+
+
+def _temporary(path):
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")

@@ -16,6 +16,7 @@ import pytest
 from pvard_cosim import cosimulate, sweep
 from pvard_cosim.cli import main
 from pvard_cosim.master import SSPError
+from pvard_cosim.master.instances import FMUError
 from pvard_cosim.master.plan import plan
 
 pythonfmu = pytest.importorskip("pythonfmu.builder")
@@ -30,9 +31,10 @@ HEAD = ('<?xml version="1.0" encoding="UTF-8"?>\n'
 
 @pytest.fixture(scope="module")
 def python_fmus(tmp_path_factory):
-    """Gain, Add and TwoLobeRock built by PythonFMU."""
+    """Gain, Add, TwoLobeRock and FailingRock built by PythonFMU."""
     out = tmp_path_factory.mktemp("pythonfmu")
-    return {name: pythonfmu.FmuBuilder.build_FMU(DATA / f"{name}.py", dest=out) for name in ("Gain", "Add", "TwoLobeRock")}
+    return {name: pythonfmu.FmuBuilder.build_FMU(DATA / f"{name}.py", dest=out) for name in ("Gain", "Add", "TwoLobeRock",
+                                                                                         "FailingRock")}
 
 
 def archive(folder, ssd, resources, extra=()):
@@ -141,6 +143,18 @@ def test_a_users_two_lobe_rock_from_another_toolchain_in_place_of_ours(python_fm
                             replace={"rock": rock})
     # the same motion, sampled at the same instants: the responses agree to rounding
     assert np.max(np.abs(theirs["x_top"] - ours["x_top"])) < 1e-9 * np.max(np.abs(ours["x_top"]))
+    # and the same energy books: their rock is the source as ours is (its FMU declares no
+    # dependencies, which read alone would make it depend on its force input)
+    for column in ("energy_source", "energy_exchanged", "energy_residual"):
+        np.testing.assert_allclose(theirs[column], ours[column], rtol=1e-9, atol=1e-12, err_msg=column)
+    assert ours["energy_source"].iloc[-1] > 0
+
+
+def test_a_replacing_fmu_that_fails_is_named_with_what_its_log_said_before_its_last_word(python_fmus):
+    with pytest.raises(FMUError) as failed:
+        cosimulate("CompliantSDS", stop_time=0.2, master="jacobi", replace={"rock": python_fmus["FailingRock"]})
+    assert str(failed.value) == ("rock (FailingRock): fmi2DoStep failed at t = 0.051 s: Value reference 0 is not valid"
+                                 " | the step is abandoned")
 
 
 def test_a_replacement_that_lacks_the_interface_is_refused_naming_what_is_missing(python_fmus):

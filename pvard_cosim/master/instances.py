@@ -25,6 +25,16 @@ UNPACKED = []  # the folders this process extracted FMUs into
 PREFIX = "pvard-"
 
 
+def is_source(description):
+    """Whether no output of the FMU ``description`` depends on an input, directly or through a
+    state (a source: what its bonds carry is energy put into the system). An output that declares
+    no dependencies depends on every input (FMI 2.0, 5.2.8)."""
+    if not any(v.causality == "input" for v in description.modelVariables):
+        return True
+    return not description.derivatives and all(
+        u.dependencies is not None and all(v.causality != "input" for v in u.dependencies) for u in description.outputs)
+
+
 def unpack_folder(kind):
     """A new temporary folder for this process to unpack an FMU or an SSP (``kind``) into."""
     folder = tempfile.mkdtemp(prefix=f"{PREFIX}{kind}-{os.getpid()}-")
@@ -91,7 +101,10 @@ class Slave:
                                                    allocateMemory=defaultCallbacks.allocateMemory,
                                                    freeMemory=defaultCallbacks.freeMemory,
                                                    componentEnvironment=ctypes.addressof(self.log))
-            self.fmu.instantiate(callbacks=self.callbacks)
+            # another tool's FMU may say why it fails only with logging on; ours always logs its
+            # errors, and logging on would make it log every event of a run too
+            ours = (self.description.generationTool or "").startswith("pvard-cosim")
+            self.fmu.instantiate(callbacks=self.callbacks, loggingOn=not ours)
         except Exception as error:
             said = f"; its log: {self.message()}" if self.log.count else ""
             raise FMUError(f"{self.path}: cannot be instantiated on this machine ({error}){said}") from None
@@ -105,18 +118,12 @@ class Slave:
         except KeyError:
             raise KeyError(f"{self.name} has no variable {name!r}") from None
 
-    def ignores_inputs(self):
-        """Whether no output depends on an input, directly or through a state (a source). An
-        output that declares no dependencies depends on every input (FMI 2.0, 5.2.8)."""
-        d = self.description
-        if not any(v.causality == "input" for v in d.modelVariables):
-            return True
-        return not d.derivatives and all(u.dependencies is not None and all(v.causality != "input" for v in u.dependencies)
-                                         for u in d.outputs)
-
-    def message(self):
-        """The instance's last log message."""
-        return self.log.message.decode(errors="replace") if self.log.count else "no message"
+    def message(self, since=0):
+        """The instance's log since its ``since``-th message: its last few lines, one after the
+        other (an FMU often says the cause a line before its last word, as a container FMU's
+        "Value reference 0 is not valid" before "fmi2DoStep failed")."""
+        lines = self.log.lines(since)
+        return " | ".join(lines) if lines else "no message"
 
     def call(self, function, *args, what=None):
         """Calls fmi2 ``function`` of this instance; a failure raises :class:`FMUError` with the
@@ -124,14 +131,13 @@ class Slave:
         count = self.log.count
         status = getattr(self.fmu.dll, function)(self.component, *args)
         if status > FMI2_WARNING:
-            said = self.message() if self.log.count > count else "no message"
-            raise FMUError(f"{self.name}: {what or function} failed: {said}")
+            raise FMUError(f"{self.name}: {what or function} failed: {self.message(since=count)}")
 
     def start(self, parameters):
         """Reset (unless new), set the parameters, initialise at t = 0."""
         if not self.fresh:
             self.call("fmi2Reset")
-        self.fresh = False
+        self.fresh, self.started = False, self.log.count  # what it logs in this run: from here
         self.call("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0)
         self.call("fmi2EnterInitializationMode")
         for name, value in parameters.items():

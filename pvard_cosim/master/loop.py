@@ -6,7 +6,7 @@ import ctypes
 
 from ..errors import PvardError
 from . import stepper
-from .instances import FMUError, slave
+from .instances import FMUError, is_source, slave
 
 
 class Diverged(PvardError, RuntimeError):
@@ -37,8 +37,11 @@ class Coupled:
         recorded = {c: [n for cc, n in self.recorded if cc == c] for c in self.children}
         self.recorded = [(c, n) for c in self.children for n in recorded[c]]  # in the loop's order
         self.bonds = sorted({l.bond for l in self.links if l.bond})
-        self.sources = {c for c in self.children if self.slaves[c].ignores_inputs()}
-        self.source_bonds = {l.bond for l in self.links if l.source in self.sources}
+        # a source steps once (its outputs ignore its inputs: the FMU says so); the energy source
+        # is a role in the system (the plan's, kept by a replacement), else the FMUs' sources
+        self.sources = {c for c in self.children if is_source(self.slaves[c].description)}
+        self.energy_sources = self.sources if plan.sources is None else plan.sources
+        self.source_bonds = {l.bond for l in self.links if l.source in self.energy_sources}
         self._keep = []  # ctypes arrays the loop points into
         self.handle = stepper.LIBRARY.stepper_new(len(self.children), len(self.output_names), len(self.recorded),
                                                   len(self.input_names), len(self.bonds))
@@ -59,9 +62,10 @@ class Coupled:
             stepper.LIBRARY.stepper_set_link(self.handle, k, index[(link.source, link.output)], link.sign, link.offset,
                                              quantities.setdefault(link.quantity, len(quantities)))
         for k, bond in enumerate(self.bonds):
-            velocity, force = (self.input_names.index((l.target, l.input)) for l in
-                               sorted((l for l in self.links if l.bond == bond), key=lambda l: l.quantity != "velocity"))
-            stepper.LIBRARY.stepper_set_bond(self.handle, k, velocity, force)
+            pair = sorted((l for l in self.links if l.bond == bond), key=lambda l: l.quantity != "velocity")
+            velocity, force = (self.input_names.index((l.target, l.input)) for l in pair)
+            side = next((side for side, l in enumerate(pair, 1) if l.source in self.energy_sources), 0)
+            stepper.LIBRARY.stepper_set_bond(self.handle, k, velocity, force, side)
         self.width = len(self.recorded) + len(stepper.ENERGIES) * len(self.bonds)
 
     def __del__(self):
@@ -135,10 +139,12 @@ class Coupled:
             raise Diverged(f"co-simulation diverged at t = {time.value:.6g} s on the interface {self.interface_of((c, n))}: "
                            f"{c}.{n} = {value.value:g}")
         if status == stepper.NO_CONVERGENCE:
-            said = f" ({child}: {self.slaves[child].message()})" if child and "failed" in message else ""
+            said = f" ({child}: {self.slaves[child].message(self.slaves[child].started)})" \
+                if child and "failed" in message else ""
             raise Diverged(f"co-simulation failed: {message}{said}")
         if status == stepper.FMI_ERROR:
-            raise FMUError(f"{child} ({self.slaves[child].name}): {message}: {self.slaves[child].message()}")
+            raise FMUError(f"{child} ({self.slaves[child].name}): {message}: "
+                           f"{self.slaves[child].message(self.slaves[child].started)}")
         raise RuntimeError(f"stepping loop: {message}")
 
 

@@ -7,7 +7,8 @@ model is built and no sympy imported to run."""
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..catalog import FMUS, description, model_variables, system_defaults
+from ..catalog import FMUS, description, model_description, model_variables, system_defaults
+from .instances import is_source
 
 
 
@@ -37,6 +38,9 @@ class Plan:
     parameters: dict          # child name -> {FMU parameter name: value}
     outputs: dict             # system output -> (constant, {(child, FMU variable): coefficient})
     variables: dict = field(default_factory=dict)  # child -> {name: ScalarVariable}
+    # the children whose bonds carry the energy put into the system: a role in the system, kept
+    # when another FMU plays it (replace); None: read from the FMUs (an SSP's)
+    sources: frozenset = None
 
 
 def plan(system, parameters=None, folder=FMUS):
@@ -56,7 +60,8 @@ def plan(system, parameters=None, folder=FMUS):
                             for child, bound in coupling["bindings"].items()}
     outputs = {name: _sources(terms) for name, terms in coupling["outputs"].items()}
     links = [Link(**link, quantity="force" if link["input"].endswith(".f") else "velocity") for link in coupling["links"]]
-    return Plan(system, components, links, component_parameters, outputs, variables)
+    sources = frozenset(c for c, path in components.items() if is_source(model_description(str(path))))
+    return Plan(system, components, links, component_parameters, outputs, variables, sources)
 
 
 def _combination(terms, values):

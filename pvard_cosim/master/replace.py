@@ -59,7 +59,8 @@ def replaced(the_plan, replace):
                    for o, (constant, terms) in outputs.items()}
     if problems:
         raise ValueError("replace: " + "; ".join(problems))
-    return Plan(the_plan.system, components, links, parameters, outputs, variables), notes
+    # the rock stays the source however its FMU declares its dependencies (a PythonFMU's: none)
+    return Plan(the_plan.system, components, links, parameters, outputs, variables, the_plan.sources), notes
 
 
 def _given(child, given):

@@ -62,13 +62,15 @@ enum { DONE = 0, FULL = 1, FMI_ERROR = -1, DIVERGED = -2, NO_CONVERGENCE = -3, B
  * or from a source into the system) and its absolute value. */
 #define ENERGIES 3
 
+#define LOG_LINES 4  /* an FMU's cause often comes a line or two before its last word */
+
 typedef struct {
-    char message[1024];
+    char message[LOG_LINES][512];  /* message k is in [k % LOG_LINES] */
     unsigned long count;
 } Log;
 
 /* The FMUs' logger: formats the message into the Log its componentEnvironment points to, so
- * that every instance keeps its own last message. */
+ * that every instance keeps its own last LOG_LINES messages. */
 API void stepper_logger(fmi2ComponentEnvironment environment, fmi2String instance,
                         fmi2Status status, fmi2String category, fmi2String message, ...) {
     Log *log = (Log *)environment;
@@ -78,7 +80,7 @@ API void stepper_logger(fmi2ComponentEnvironment environment, fmi2String instanc
     (void)category;
     if (!log || !message) return;
     va_start(args, message);
-    vsnprintf(log->message, sizeof log->message, message, args);
+    vsnprintf(log->message[log->count % LOG_LINES], sizeof log->message[0], message, args);
     va_end(args);
     log->count++;
 }
@@ -113,7 +115,7 @@ typedef struct {
 
 typedef struct {
     size_t velocity, force;  /* input indices of the two links */
-    int source_side;         /* 0: none; 1: the velocity's source unit is a source; 2: the force's */
+    int source_side;         /* 0: none; 1: the velocity's source unit is the energy source; 2: the force's */
 } Bond;
 
 typedef struct {
@@ -298,9 +300,12 @@ static double acting_force(const Stepper *m, const Bond *b, const double *y) {
 /* The value input k reads from the outputs y. */
 static double linked(const Stepper *m, size_t k, const double *y) { return m->sign[k] * y[m->source[k]] + m->offset[k]; }
 
-API void stepper_set_bond(Stepper *m, size_t k, size_t velocity_input, size_t force_input) {
+/* A bond: its velocity and force inputs, and which side is the system's energy source (a role
+ * of the system's, not read from the FMUs: 0 none, 1 the velocity's, 2 the force's). */
+API void stepper_set_bond(Stepper *m, size_t k, size_t velocity_input, size_t force_input, int source_side) {
     m->bonds[k].velocity = velocity_input;
     m->bonds[k].force = force_input;
+    m->bonds[k].source_side = source_side;
 }
 
 /* kind, the (largest) step, the output interval (a multiple of the step: a row is recorded
@@ -325,11 +330,6 @@ API int stepper_configure(Stepper *m, int kind, double step, unsigned long steps
         if (!m->units[m->unit_of_output[m->source[k]]].source && !m->units[m->unit_of_input[k]].source) {
             m->coupled[m->nc++] = k;
         }
-    }
-    for (k = 0; k < m->n_bonds; k++) {
-        Bond *b = &m->bonds[k];
-        b->source_side = m->units[m->unit_of_output[m->source[b->velocity]]].source ? 1
-                       : m->units[m->unit_of_output[m->source[b->force]]].source ? 2 : 0;
     }
     return 0;
 }

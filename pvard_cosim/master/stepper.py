@@ -16,9 +16,16 @@ ENERGIES = ("residual", "carried", "exchanged")  # recorded per bond, cumulative
 
 
 class Log(ctypes.Structure):
-    """One FMU instance's last log message (the instance's componentEnvironment)."""
+    """One FMU instance's last ``LINES`` log messages (the instance's componentEnvironment):
+    message k is in ``message[k % LINES]``, ``count`` of them so far."""
 
-    _fields_ = [("message", ctypes.c_char * 1024), ("count", ctypes.c_ulong)]
+    LINES = 4
+    _fields_ = [("message", (ctypes.c_char * 512) * LINES), ("count", ctypes.c_ulong)]
+
+    def lines(self, since=0):
+        """The messages logged since the ``since``-th (at most the last LINES), oldest first."""
+        first = max(since, self.count - self.LINES)
+        return [self.message[k % self.LINES].value.decode(errors="replace") for k in range(first, self.count)]
 
 
 class Functions(ctypes.Structure):
@@ -42,7 +49,7 @@ def _load():
         "stepper_set_unit": (ctypes.c_int, [pointer, size, pointer, ctypes.POINTER(Functions), size, uints, size, uints,
                                             size, uints, ctypes.c_int, ctypes.c_int]),
         "stepper_set_link": (None, [pointer, size, size, double, double, ctypes.c_int]),
-        "stepper_set_bond": (None, [pointer, size, size, size]),
+        "stepper_set_bond": (None, [pointer, size, size, size, ctypes.c_int]),
         "stepper_configure": (ctypes.c_int, [pointer, ctypes.c_int, double, ctypes.c_ulong, double, ctypes.c_int, sizes]),
         "stepper_start": (ctypes.c_int, [pointer]),
         "stepper_record_start": (None, [pointer, doubles, doubles]),

@@ -20,15 +20,16 @@ def fmu_path(name):
 
 
 class Instance:
-    """One fmpy instance (CS or ME) of a committed FMU, with its log messages in ``messages``."""
+    """One fmpy instance (CS or ME) of a committed FMU (or of the FMU at ``path``, named ``name``),
+    with its log messages in ``messages``; ``unzipped``: the folder it was extracted into."""
 
-    def __init__(self, name, kind, directory):
-        path = fmu_path(name)
+    def __init__(self, name, kind, directory, path=None, unzipped=None):
+        path = path or fmu_path(name)
         self.description = read_model_description(path)
         self.vr = {v.name: v.valueReference for v in self.description.modelVariables}
         self.type = {v.name: v.type for v in self.description.modelVariables}
         self.messages = []
-        unzipped = extract(path, unzipdir=str(directory))
+        self.unzipped = unzipped = unzipped or extract(path, unzipdir=str(directory))
         cls = FMU2Slave if kind == "CoSimulation" else FMU2Model
         self.fmu = cls(guid=self.description.guid, unzipDirectory=unzipped, modelIdentifier=name,
                        instanceName=name)
@@ -38,7 +39,10 @@ class Instance:
         self.callbacks.allocateMemory = defaultCallbacks.allocateMemory
         self.callbacks.freeMemory = defaultCallbacks.freeMemory
         addLoggerProxy(byref(self.callbacks))  # formats the variadic message in C
-        self.fmu.instantiate(callbacks=self.callbacks)
+        try:
+            self.fmu.instantiate(callbacks=self.callbacks)
+        except Exception:  # fmpy's bare one: the FMU said why in its log
+            raise RuntimeError(f"Failed to instantiate {name}: {' | '.join(self.messages)}") from None
 
     def _log(self, component, instance, status, category, message):
         self.messages.append(message.decode())

@@ -222,6 +222,32 @@ def test_libcosim_runs_the_parameterised_ssp_like_our_jacobi_master_and_the_syst
     assert np.max(np.abs(np.array(x_top) - floor["x_top"].to_numpy()[1:])) <= 1e-2 * np.ptp(floor["x_top"])
 
 
+def test_ecos_runs_the_exported_ssp_at_its_parameters_with_its_own_defaults(tmp_path):
+    # Ecos applies a parameter set only when init names it; with none named, the export's FMUs
+    # default to its parameters (4 plates, J = 2), so its own defaults run it at them
+    import ctypes
+    import glob
+    import sys
+
+    for library in glob.glob(f"{sys.prefix}/lib/libtbb.so.12*")[:1]:  # pip's tbb, not on the loader's path
+        ctypes.CDLL(library)
+    from ecospy import EcosSimulation
+
+    step, steps = 1e-4, 3000
+    path = export_ssp("CompliantSDS", tmp_path / "CompliantSDS.ssp", SSP_SETTING)
+    simulation = EcosSimulation(ssp_path=str(path), step_size=step)
+    simulation.init(start_time=0.0)
+    x_top = []
+    for _ in range(steps):
+        simulation.step()
+        x_top.append(simulation.get_real("top::s"))
+    plates = simulation.get_integer("top::plates")
+    simulation.terminate()
+    assert plates == SSP_SETTING["plates"]
+    ours = cosimulate("CompliantSDS", master="jacobi", step=step, stop_time=steps * step, parameters=SSP_SETTING)
+    np.testing.assert_allclose(x_top, ours["x_top"].to_numpy()[1:], rtol=0, atol=1e-12 * np.ptp(ours["x_top"]))
+
+
 def test_archives_with_paths_outside_their_folder_are_refused(tmp_path):
     bad = tmp_path / "bad.fmu"
     with zipfile.ZipFile(bad, "w") as archive:

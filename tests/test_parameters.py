@@ -124,3 +124,15 @@ def test_run_times_that_cannot_be_simulated_are_refused_up_front(options, messag
 def test_a_step_longer_than_the_run_is_refused():
     with pytest.raises(ValueError, match=r"step = 10 s is longer than the run, stop_time = 3 s"):
         cosimulate("CompliantSDS", stop_time=3.0, step=10.0)
+
+
+def test_a_stack_longer_than_the_sds_string_is_said_to_be_no_tool(recwarn):
+    # I = 1e6 discs compressed 597 m statically without a word
+    from pvard_cosim.errors import PvardWarning
+
+    with pytest.warns(PvardWarning, match=r"a stack of I = 1000000 x J = 1 discs is 2.36e\+03 m long, longer than the "
+                                          r"whole SDS drill string \(12 in, Table 2\)"):
+        check("CompliantSDS", {"I": 1000000})
+    recwarn.clear()
+    check("CompliantSDS", {"I": 20, "J": 2})  # the study's tool, J = 2: 70 mm
+    assert not [w for w in recwarn if issubclass(w.category, PvardWarning)]

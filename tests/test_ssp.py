@@ -12,12 +12,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fmpy import read_model_description
 
 from pvard_cosim import cosimulate, sweep
 from pvard_cosim.cli import main
 from pvard_cosim.master import SSPError
 from pvard_cosim.master.instances import FMUError
 from pvard_cosim.master.plan import plan
+from fmu_helpers import Instance
 
 pythonfmu = pytest.importorskip("pythonfmu.builder")
 
@@ -234,27 +236,28 @@ def test_the_command_line_replaces_a_component(python_fmus, tmp_path):
     assert np.max(np.abs(rows[:, 1] - ours["x_top"].to_numpy())) < 1e-9 * np.max(np.abs(ours["x_top"]))
 
 
-def test_fmpys_own_ssp_simulator_runs_the_export_whose_signs_the_fmus_carry(tmp_path):
-    # fmpy's simulate_ssp ignores LinearTransformation: the default export's forces come out with
-    # the wrong sign and the stack blows up; the variant's reaction outputs need no transformation
+EXPORTED = {"I": 20, "J": 2, "plates": 4}  # not the FMUs' library defaults (plates = 0, J = 1)
+
+
+def test_fmpys_own_ssp_simulator_runs_the_export_at_its_parameters_with_its_own_defaults(tmp_path):
+    # fmpy's simulate_ssp applies no parameter set unless its caller passes one, and ignores
+    # LinearTransformation: the default export's forces come out with the wrong sign and the stack
+    # blows up; the variant's reaction outputs need no transformation, and its FMUs' defaults are
+    # the export's parameters, so fmpy's own defaults run it at them
     from fmpy.ssp.simulation import simulate_ssp
-    from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd
 
     from pvard_cosim.master import export_ssp
 
     stop = 3.0
     for signs in ("transformations", "outputs"):
-        path = export_ssp("CompliantSDS", tmp_path / f"{signs}.ssp", stop_time=stop, signs=signs)
-        ssd = read_ssd(str(path))
-        values = ParameterSet(parameters=[Parameter(name=f"{c.name}.{p.name}", type=p.type, value=p.value)
-                                          for c in ssd.system.elements for b in c.parameterBindings
-                                          for s in b.parameterValues for p in s.parameters])
+        path = export_ssp("CompliantSDS", tmp_path / f"{signs}.ssp", EXPORTED, stop_time=stop, signs=signs)
         if signs == "transformations":
             with pytest.raises(Exception, match="fmi2GetReal failed"):  # "flange_a.f is not finite"
-                simulate_ssp(str(path), stop_time=stop, step_size=1e-4, parameter_set=values)
+                simulate_ssp(str(path), stop_time=stop, step_size=1e-4)
             continue
-        theirs = simulate_ssp(str(path), stop_time=stop, step_size=1e-4, parameter_set=values)
-        ours = cosimulate(path, master="jacobi", step=1e-4)
+        step = oms_step(path)  # the step the variant gives strict importers
+        theirs = simulate_ssp(str(path), stop_time=stop, step_size=step)
+        ours = cosimulate(path, master="jacobi", step=step)
         assert ours.attrs["notes"] == [] and "energy_residual" in ours  # the reaction outputs still form bonds
         last = 60.0 / 300.0  # the last revolution at the default 300 rpm
         swing = lambda values, times: np.ptp(values[times >= stop - last - 1e-9])
@@ -263,6 +266,71 @@ def test_fmpys_own_ssp_simulator_runs_the_export_whose_signs_the_fmus_carry(tmp_
         # fmpy starts every input at 0 (not at the static loads): that transient decays as
         # exp(-zeta / 3 * w_n * t) = exp(-0.05 * 31 rad/s * 3 s), about 1 % of it by the last revolution
         assert ratio == pytest.approx(1.0, abs=1e-2)
+        # and our answer (the default master at its own step): a held-input master at that step within 1 %
+        answer = cosimulate(path)
+        assert swing(theirs["drill.flange_b.reaction"], theirs["time"]) / swing(
+            answer["drill.flange_b.reaction"].to_numpy(), answer["time"].to_numpy()) == pytest.approx(1.0, abs=1e-2)
+        # the weight it carries is the export's: the top drive and 4 plates (4.2.1), not the bare one
+        weight = -theirs["pvard.flange_a.reaction"][theirs["time"] >= stop - last - 1e-9].mean()
+        assert weight == pytest.approx(plan("CompliantSDS", EXPORTED).parameters["pvard"]["static_load"], rel=1e-2)
+        assert weight > 1.5 * plan("CompliantSDS").parameters["pvard"]["static_load"]
+
+
+def oms_step(path):
+    """The step of the OMSimulator fixed-step master the strict variant declares, its annotation
+    checked against OMSimulator's published schema (schema/oms.xsd) and the SSD against SSP 1.0's."""
+    from fmpy.ssp.ssd import read_ssd  # validates the SSD against the SSP 1.0 schema
+    from lxml import etree
+
+    read_ssd(str(path))
+    with zipfile.ZipFile(path) as archive:
+        ssd = etree.fromstring(archive.read("SystemStructure.ssd"))
+    oms = "{https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd}"
+    system = ssd.find("{http://ssp-standard.org/SSP1/SystemStructureDescription}System")
+    information = system.find(f".//{oms}SimulationInformation")
+    etree.XMLSchema(etree.parse(str(Path(__file__).parent / "data" / "omsimulator" / "oms.xsd"))).assertValid(
+        etree.ElementTree(information))
+    master = information.find(f"{oms}FixedStepMaster")
+    assert master.get("description") == "oms-ma"  # OMSimulator's weakly coupled, fixed-step master
+    return float(master.get("stepSize"))
+
+
+def test_the_strict_variant_carries_omsimulators_master_and_the_default_variant_does_not(tmp_path):
+    from pvard_cosim.master import export_ssp
+
+    strict = export_ssp("CompliantSDS", tmp_path / "strict.ssp", stop_time=2.0, step=2e-4, signs="outputs")
+    assert oms_step(strict) == 2e-4
+    with zipfile.ZipFile(strict) as archive:
+        text = archive.read("SystemStructure.ssd").decode()
+    assert 'stepSize="0.0002"' in text and '<ssd:DefaultExperiment startTime="0.0" stopTime="2.0"/>' in text
+    assert cosimulate(strict, stop_time=0.05).attrs["notes"] == []  # our reader takes it too
+    with zipfile.ZipFile(export_ssp("CompliantSDS", tmp_path / "default.ssp")) as archive:
+        assert b"org.openmodelica" not in archive.read("SystemStructure.ssd")
+
+
+def test_an_exported_component_defaults_to_the_export_in_any_importer_and_refuses_a_bad_start_file(tmp_path):
+    from pvard_cosim.master import export_ssp
+
+    path = export_ssp("CompliantSDS", tmp_path / "x.ssp", EXPORTED)
+    with zipfile.ZipFile(path) as archive:
+        archive.extract("resources/pvard/PVARDTool.fmu", tmp_path)
+    fmu = tmp_path / "resources" / "pvard" / "PVARDTool.fmu"
+    start = {v.name: v.start for v in read_model_description(str(fmu)).modelVariables}
+    wanted = plan("CompliantSDS", EXPORTED).parameters["pvard"]
+    assert int(start["J"]) == 2 and float(start["static_load"]) == pytest.approx(wanted["static_load"])
+    # the binary, nothing set: what it reads is the export's
+    pvard = Instance("PVARDTool", "CoSimulation", tmp_path / "unpacked", path=fmu)
+    pvard.initialize()
+    assert pvard.get("static_load", "J") == [wanted["static_load"], 2]
+    pvard.fmu.freeInstance()
+    start_values = Path(pvard.unzipped) / "resources" / "start_values"
+    for line, said in [("J 2.5", "J is an Integer; 2.5 is not one"), ("nonsense 1", "nonsense is not a parameter"),
+                       ("J", 'not "<parameter> <number>"'), ("J 2 3", 'not "<parameter> <number>"'),
+                       ("J " + "9" * 600, "longer than 510 characters")]:
+        start_values.write_text(line + "\n")
+        with pytest.raises(RuntimeError, match=f"Failed to instantiate PVARDTool: fmi2Instantiate: .*start_values, "
+                                                f"line 1: {re.escape(said)}"):
+            Instance("PVARDTool", "CoSimulation", None, path=fmu, unzipped=pvard.unzipped)
 
 
 def test_a_system_output_connector_is_recorded_under_its_name_and_a_system_input_is_refused(python_fmus, tmp_path):
@@ -328,3 +396,68 @@ def test_an_ssd_of_another_namespace_is_not_read_as_ssp(tmp_path, namespace, fou
                    f'name="x" version="2.0"/>\n')
     with pytest.raises(SSPError, match=rf"the root element's namespace is {re.escape(found)}, not SSP's"):
         cosimulate(ssd, master="jacobi")
+
+
+# --- an SSP's run is held to the same physics as the built-in systems ---------------------------
+
+def test_an_ssps_rock_of_ours_sets_the_step_as_the_systems_rock_does(tmp_path):
+    # 20000 rpm x 12 lobes at a 1 ms step aliased into tool velocities of 12.6 m/s
+    from pvard_cosim.master import export_ssp
+
+    path = export_ssp("CompliantSDS", tmp_path / "x.ssp")
+    fast = {"rock.rpm": 20000.0, "rock.lobes": 12}
+    with pytest.raises(ValueError, match=r"step = 0.001 s gives 0.25 samples per period of the rock's excitation"):
+        cosimulate(path, parameters=fast, step=1e-3, stop_time=0.01)
+    run = cosimulate(path, parameters=fast, stop_time=0.002)  # the master's step, made fine enough
+    assert run.attrs["master"]["step"] <= 60 / 20000 / 12 / 100 * (1 + 1e-9)
+    ours = cosimulate("CompliantSDS", parameters={"rpm": 20000.0, "lobes": 12}, stop_time=0.002)
+    assert run.attrs["master"]["step"] == ours.attrs["master"]["step"]
+
+
+def test_an_ssps_top_drive_must_weigh_what_its_tool_and_string_carry(tmp_path):
+    # top.plates = 1000 over the export's static loads dropped the top drive through the stack
+    from pvard_cosim.master import export_ssp
+
+    path = export_ssp("CompliantSDS", tmp_path / "x.ssp")
+    with pytest.raises(SSPError, match=r"top.plates = 1000 puts 149531 N on the string, but pvard.static_load = 831.3 N"
+                                       r".*set pvard.static_load = 149531"):
+        cosimulate(path, parameters={"top.plates": 1000}, stop_time=0.1)
+    weight = 831.3 + 1000 * 148.7
+    heavy = {"top.plates": 1000, "pvard.static_load": weight, "drill.static_load": weight}
+    with pytest.raises(FMUError, match=r"static_load = 149531 N is more than the stack carries before it is flat"):
+        cosimulate(path, parameters=heavy, stop_time=0.1)  # the tool itself refuses what it cannot carry
+    two = plan("CompliantSDS", {"plates": 2}).parameters  # the weight, and the top mass the rubbers damp
+    light = {f"{child}.{name}": v for child in ("top", "pvard", "drill") for name, v in two[child].items()}
+    exported = export_ssp("CompliantSDS", tmp_path / "two.ssp", {"plates": 2})  # the same, set by the export
+    np.testing.assert_allclose(cosimulate(path, parameters=light, stop_time=0.2)["top.flange_b.v"],
+                               cosimulate(exported, stop_time=0.2)["top.flange_b.v"], rtol=1e-9, atol=1e-15)
+
+
+def test_an_ssp_whose_energy_cannot_be_checked_says_so(python_fmus, tmp_path):
+    gain = component("Gain1", "Gain.fmu", GAIN)
+    add = component("Add1", "Add.fmu", ADD)
+    apart = archive(tmp_path / "apart", system("apart", [gain, add], []), {"Gain.fmu": python_fmus["Gain"],
+                                                                           "Add.fmu": python_fmus["Add"]})
+    assert "no connections: the energy check is skipped" in cosimulate(apart, master="jacobi").attrs["notes"]
+    zero = archive(tmp_path / "zero", system("zero", [gain, add], [connection("Gain1", "y", "Add1", "u1", 0.0)]),
+                   {"Gain.fmu": python_fmus["Gain"], "Add.fmu": python_fmus["Add"]})
+    notes = cosimulate(zero, master="jacobi").attrs["notes"]
+    assert "Gain1.y -> Add1.u1 has factor 0: it carries nothing, and the energy check does not see it" in notes
+
+
+def test_a_connector_whose_unit_contradicts_its_fmus_is_refused(tmp_path):
+    from pvard_cosim.master import export_ssp
+
+    path = export_ssp("CompliantSDS", tmp_path / "x.ssp")
+    with zipfile.ZipFile(path) as original:
+        entries = {name: original.read(name) for name in original.namelist()}
+    ssd = entries["SystemStructure.ssd"].decode()
+    said = '<ssd:Connector name="flange_b.v" kind="output"><ssc:Real unit="m/s"/>'
+    assert said in ssd  # the top drive's velocity, in the FMU's own unit
+    entries["SystemStructure.ssd"] = ssd.replace(said, said.replace('"m/s"', '"N"'), 1).encode()
+    bad = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(bad, "w") as archive:
+        for name, data in entries.items():
+            archive.writestr(name, data)
+    with pytest.raises(SSPError, match=r"connector top.flange_b.v declares unit 'N', but its FMU's variable is in 'm/s'"):
+        cosimulate(bad, stop_time=0.01)

@@ -18,6 +18,7 @@ from .loop import Diverged
 from .plan import plan, system_plan
 from .replace import replaced
 from .ssp import SSPError, export_ssp, is_ssp, plan_of
+from .ssp.physics import checked as checked_step
 from .ssp import read as read_ssp
 
 
@@ -58,9 +59,10 @@ def cosimulate(system, *, master=DEFAULT, step=None, stop_time=None, parameters=
         stop_time = described.stop_time if stop_time is None else stop_time
         if stop_time is None:
             raise ValueError(f"{system}: the file gives no stopTime: pass stop_time")
-        step = described.step if step is None else step
-        check_run(stop_time, output_interval, step or kind.default_step)
+        check_run(stop_time, output_interval, step or described.step or kind.default_step)
         the_plan = plan_of(described, parameters, output)
+        # the file's step is a default, as the master's: made fine enough for a rock of ours
+        step = checked_step(the_plan, step, described.step or kind.default_step) or described.step
         return _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, master,
                     as_frame, on_rows, described.notes)
     if output is not None:
@@ -113,8 +115,9 @@ def _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_t
     attrs["master"] = {"name": name, "step": runner.step, "tolerance": runner.tolerance,
                        "output_interval": runner.output_interval, "extrapolation": runner.extrapolation,
                        "energy_error": share, **runner.counters()}
-    attrs["notes"] = list(notes) + ([] if runner.coupled.bonds or not the_plan.links else
-                                    ["no connection pairs a velocity with a force: the energy check is skipped"])
+    attrs["notes"] = list(notes) + ([] if runner.coupled.bonds or len(the_plan.components) < 2 else
+                                    ["no connection pairs a velocity with a force: the energy check is skipped"
+                                     if the_plan.links else "no connections: the energy check is skipped"])
     if share > ENERGY_TOLERANCE:
         warnings.warn(f"{the_plan.system}, {name} master at {runner.step:g} s: the coupling's energy residual is "
                       f"{share:.2g} of the energy it carried (an accurate coupling stays within {ENERGY_TOLERANCE:g}): "

@@ -7,6 +7,7 @@
  *   gcc -std=c99 -Wall -Wextra -Werror -pedantic -O2 -fPIC -shared -fvisibility=hidden
  *       -I<this folder> -IMODEL_DIR MODEL_DIR/model.c fmi2.c rosenbrock.c
  *       -o binaries/linux64/<MODEL_IDENTIFIER>.so -lm */
+#include <ctype.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdbool.h>
@@ -99,6 +100,7 @@ typedef struct {
     bool logging_on; /* as given to fmi2Instantiate, restored by fmi2Reset */
     bool log[N_CATEGORIES];
     bool dirty;      /* model_evaluate is due before values are read */
+    ModelData defaults; /* the start values: the generator's, then resources/start_values */
     Snapshot s;
     Rodas4Stats stats;
     /* inputs at the start of the communication step, extrapolated with s.udot */
@@ -291,7 +293,7 @@ static void start(Instance *s) {
     Category k;
     memset(&s->s, 0, sizeof s->s);
     memset(&s->stats, 0, sizeof s->stats);
-    model_start_values(&s->s.m);
+    s->s.m = s->defaults;
     s->s.state = INSTANTIATED;
     s->dirty = true;
     for (k = LOG_EVENTS; k < N_CATEGORIES; k++) s->log[k] = s->logging_on;
@@ -345,13 +347,96 @@ static char *copy_string(const fmi2CallbackFunctions *cb, const char *text) {
     return copy;
 }
 
+/* ---------------------------------------------------------------------------------------
+ * Start values from the FMU's resources. A copy of an FMU may carry resources/start_values,
+ * "<parameter name> <value>" a line (the SSP export writes one per component, and the same
+ * values as start attributes in its modelDescription.xml), so that an importer that applies no
+ * parameter set runs it at those values. The values are range-checked at initialisation, as
+ * every start value is.
+ * ------------------------------------------------------------------------------------- */
+
+#define START_VALUES "start_values"
+
+static int hex_digit(int c) { return isdigit(c) ? c - '0' : tolower(c) - 'a' + 10; }
+
+/* The local folder a file: URI names ("file:///a/b%20c", "file:/a", "file://localhost/a"),
+ * percent-decoded into path[size]; 0 for no URI, another host or a path too long. */
+static int uri_path(const char *uri, char *path, size_t size) {
+    const char *p;
+    size_t n = 0;
+    if (!uri || strncmp(uri, "file:", 5) != 0) return 0;
+    p = uri + 5;
+    if (strncmp(p, "//localhost/", 12) == 0) p += 11;
+    else if (strncmp(p, "///", 3) == 0) p += 2;
+    else if (strncmp(p, "//", 2) == 0) return 0;
+#ifdef _WIN32
+    if (p[0] == '/' && isalpha((unsigned char)p[1]) && p[2] == ':') p++; /* /C:/... */
+#endif
+    for (; *p; p++) {
+        int c = (unsigned char)*p;
+        if (c == '%' && isxdigit((unsigned char)p[1]) && isxdigit((unsigned char)p[2])) {
+            c = 16 * hex_digit((unsigned char)p[1]) + hex_digit((unsigned char)p[2]);
+            p += 2;
+        }
+        if (n + 1 >= size) return 0;
+        path[n++] = (char)c;
+    }
+    while (n > 1 && path[n - 1] == '/') n--;
+    path[n] = '\0';
+    return 1;
+}
+
+static long parameter_index(const VariableInfo *variables, size_t n, const char *name) {
+    size_t k;
+    for (k = 0; k < n; k++) {
+        if (variables[k].causality == CAUSALITY_PARAMETER && strcmp(variables[k].name, name) == 0) return (long)k;
+    }
+    return -1;
+}
+
+/* resources/start_values into m (nothing there: nothing to do); -1 with msg naming the line. */
+static int read_start_values(const char *resources, ModelData *m, char *msg, size_t size) {
+    char path[4096], line[512], name[256], extra;
+    unsigned long number = 0;
+    FILE *file;
+    int failed = 0;
+    if (!uri_path(resources, path, sizeof path - sizeof START_VALUES - 1)) return 0;
+    strcat(path, "/" START_VALUES);
+    if (!(file = fopen(path, "r"))) return 0;
+    while (!failed && fgets(line, sizeof line, file)) {
+        double value;
+        long k = -1;
+        number++;
+        failed = 1;
+        if (!strchr(line, '\n') && !feof(file)) {
+            snprintf(msg, size, "%s, line %lu: longer than %u characters", path, number, (unsigned)sizeof line - 2);
+        } else if (line[strspn(line, " \t\r\n")] == '\0' || line[0] == '#') {
+            failed = 0;
+        } else if (sscanf(line, "%255s %lf %c", name, &value, &extra) != 2) {
+            snprintf(msg, size, "%s, line %lu: not \"<parameter> <number>\"", path, number);
+        } else if ((k = parameter_index(REAL_VARIABLES, NR, name)) >= 0) {
+            m->r[k] = value;
+            failed = 0;
+        } else if ((k = parameter_index(INTEGER_VARIABLES, NI, name)) < 0) {
+            snprintf(msg, size, "%s, line %lu: %s is not a parameter of this FMU", path, number, name);
+        } else if (value != floor(value) || fabs(value) > 2147483647.0) {
+            snprintf(msg, size, "%s, line %lu: %s is an Integer; %g is not one", path, number, name, value);
+        } else {
+            m->i[k] = (int)value;
+            failed = 0;
+        }
+    }
+    fclose(file);
+    return failed ? -1 : 0;
+}
+
 FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
                                           fmi2String fmuGUID, fmi2String fmuResourceLocation,
                                           const fmi2CallbackFunctions *functions,
                                           fmi2Boolean visible, fmi2Boolean loggingOn) {
     Instance *s;
     const char *name = instanceName ? instanceName : "";
-    (void)fmuResourceLocation; /* the model needs no resources */
+    char msg[MESSAGE_SIZE];
     (void)visible;
 
     if (!functions || !functions->logger) return NULL;
@@ -377,6 +462,13 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     s->cb = *functions;
     s->type = fmuType;
     s->logging_on = loggingOn != fmi2False;
+    model_start_values(&s->defaults);
+    if (read_start_values(fmuResourceLocation, &s->defaults, msg, sizeof msg) != 0) {
+        log_without_instance(functions, name, "fmi2Instantiate: %s", msg);
+        functions->freeMemory(s->name);
+        functions->freeMemory(s);
+        return NULL;
+    }
     start(s);
     log_debug(s, fmi2OK, LOG_ALL, "fmi2Instantiate");
     return s;

@@ -3,10 +3,17 @@ connectors and parameter values, connections with units, the force links' sign a
 transformation, the default experiment) and the component FMUs under resources/.
 
 Every component's parameter values are in a set of the same name (``PARAMETER_SET``): an
-importer that applies one named set to the whole system applies all of them."""
+importer that applies one named set to the whole system applies all of them. Importers that
+apply none by default (fmpy's ``simulate_ssp``, Ecos without ``parameter_set``) run each FMU at
+its defaults: so each component has its own copy of its FMU whose defaults are the set's values
+(its modelDescription.xml's start values, and resources/start_values, which our FMUs' runtime
+reads at fmi2Instantiate), and every engine runs the export at its parameters."""
 
+import io
+import re
 import zipfile
 from dataclasses import replace
+from decimal import Decimal
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -22,6 +29,18 @@ NAMESPACES = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
 
 
 PARAMETER_SET = "parameters"
+# OMSimulator's own annotation (its schema/oms.xsd, whose steps are xs:decimal: no exponent): a
+# weakly coupled system under its fixed-step master, "oms-ma", which holds the inputs over a step
+OMS_NAMESPACE = ' xmlns:oms="https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"'
+OMS_MASTER = """    <ssd:Annotations>
+      <ssc:Annotation type="org.openmodelica">
+        <oms:Annotations>
+          <oms:SimulationInformation>
+            <oms:FixedStepMaster description="oms-ma" stepSize="{step}" relativeTolerance="0.0001"/>
+          </oms:SimulationInformation>
+        </oms:Annotations>
+      </ssc:Annotation>
+    </ssd:Annotations>"""
 
 
 SIGNS = ("transformations", "outputs")
@@ -42,13 +61,14 @@ def export_ssp(system, path, parameters=None, stop_time=5.0, step=1e-4, signs="t
         the_plan.links = [_reaction(link, the_plan.variables) for link in the_plan.links]
     units = set()
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
-             f'<ssd:SystemStructureDescription {NAMESPACES} version="1.0" name="{system}">',
+             f'<ssd:SystemStructureDescription {NAMESPACES}{OMS_NAMESPACE if signs == "outputs" else ""} '
+             f'version="1.0" name="{system}">',
              f'  <ssd:System name="{system}">', "    <ssd:Elements>"]
     for child, fmu in the_plan.components.items():
         variables = the_plan.variables[child]
         coupled = {l.input for l in the_plan.links if l.target == child} | {l.output for l in the_plan.links if l.source == child}
         lines += [f'      <ssd:Component name="{child}" type="application/x-fmu-sharedlibrary" '
-                  f'source="resources/{fmu.name}">', "        <ssd:Connectors>"]
+                  f'source="resources/{child}/{fmu.name}">', "        <ssd:Connectors>"]
         for name in sorted(coupled):
             variable = variables[name]
             units.add(variable.unit)
@@ -59,8 +79,8 @@ def export_ssp(system, path, parameters=None, stop_time=5.0, step=1e-4, signs="t
                   "                <ssv:Parameters>"]
         for name, value in the_plan.parameters[child].items():
             kind = variables[name].type
-            text = str(int(round(value))) if kind == "Integer" else repr(float(value))
-            lines.append(f"                  <ssv:Parameter name={quoteattr(name)}><ssv:{kind} value=\"{text}\"/></ssv:Parameter>")
+            lines.append(f"                  <ssv:Parameter name={quoteattr(name)}><ssv:{kind} "
+                         f"value=\"{_text(value, kind)}\"/></ssv:Parameter>")
         lines += ["                </ssv:Parameters>", "              </ssv:ParameterSet>", "            </ssd:ParameterValues>",
                   "          </ssd:ParameterBinding>", "        </ssd:ParameterBindings>", "      </ssd:Component>"]
     lines += ["    </ssd:Elements>", "    <ssd:Connections>"]
@@ -72,7 +92,10 @@ def export_ssp(system, path, parameters=None, stop_time=5.0, step=1e-4, signs="t
         else:  # flows sum to zero across the connection
             lines += [f"      <ssd:Connection {ends}>",
                       f'        <ssc:LinearTransformation factor="{link.sign!r}" offset="0.0"/>', "      </ssd:Connection>"]
-    lines += ["    </ssd:Connections>", "  </ssd:System>", "  <ssd:Units>"]
+    lines += ["    </ssd:Connections>"]
+    if signs == "outputs":  # for strict importers: OMSimulator decides a system's type only from its annotation
+        lines += OMS_MASTER.format(step=format(Decimal(repr(step)), "f")).splitlines()
+    lines += ["  </ssd:System>", "  <ssd:Units>"]
     for unit in sorted(u for u in units if u):
         base = " ".join(f'{k}="{v:.17g}"' if k == "factor" else f'{k}="{v}"' for k, v in BASE_UNITS.get(unit, {}).items())
         lines.append(f'    <ssc:Unit name="{unit}"><ssc:BaseUnit {base}/></ssc:Unit>')
@@ -90,11 +113,43 @@ def export_ssp(system, path, parameters=None, stop_time=5.0, step=1e-4, signs="t
     def write(temporary):
         with zipfile.ZipFile(temporary, "w") as archive:
             archive.writestr(_entry("SystemStructure.ssd"), "\n".join(lines))
-            for fmu in sorted(set(the_plan.components.values())):
-                archive.writestr(_entry(f"resources/{fmu.name}"), fmu.read_bytes())
+            for child, fmu in the_plan.components.items():
+                archive.writestr(_entry(f"resources/{child}/{fmu.name}"),
+                                 with_defaults(fmu, the_plan.parameters[child], the_plan.variables[child]))
 
     write_whole(path, write)
     return path
+
+
+def with_defaults(fmu, values, variables):
+    """The bytes of a copy of ``fmu`` whose parameters default to ``values``: the start values
+    of its modelDescription.xml, and resources/start_values for the runtime to read."""
+    text = "".join(f"{name} {_text(value, variables[name].type)}\n" for name, value in values.items())
+    with zipfile.ZipFile(fmu) as original:
+        description = original.read("modelDescription.xml").decode("utf-8")
+        for name, value in values.items():
+            description = _start(description, name, _text(value, variables[name].type))
+        copy = io.BytesIO()
+        with zipfile.ZipFile(copy, "w") as archive:
+            for info in original.infolist():
+                data = description.encode("utf-8") if info.filename == "modelDescription.xml" else original.read(info)
+                if info.filename != "resources/start_values":
+                    archive.writestr(info, data)
+            archive.writestr(_entry("resources/start_values"), text)
+    return copy.getvalue()
+
+
+def _start(description, name, text):
+    """``description`` with the start value of the variable ``name`` replaced by ``text``."""
+    variable = re.compile(r'(<ScalarVariable\s[^>]*name="' + re.escape(name) + r'"[^>]*>\s*<\w+\s[^>]*?start=")[^"]*(")')
+    changed, count = variable.subn(lambda m: m.group(1) + text + m.group(2), description, count=1)
+    if count != 1:
+        raise ValueError(f"modelDescription.xml has no start value of {name} to set")
+    return changed
+
+
+def _text(value, kind):
+    return str(int(round(value))) if kind == "Integer" else repr(float(value))
 
 
 def _reaction(link, variables):

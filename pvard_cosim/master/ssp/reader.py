@@ -112,11 +112,13 @@ def _read(path, mtime, size):
     units = {**connections.fmu_units(components), **connections.units_of(root, path)}  # the file's own definitions override the FMUs'
     for element in elements:
         name = element.get("name")
-        connectors += [f"{name}.{c.get('name')}" for c in _connectors(path, element, name, variables[name])]
+        connectors += [f"{name}.{c.get('name')}" for c in _connectors(path, element, name, variables[name], units)]
         bindings[name] = _bindings(path, folder, element, name, variables[name], units)
     links, system_outputs = connections.links_of(path, system, components, variables, units)
     connections.refuse_algebraic_loops(path, links, components, variables)
     stop_time, step, notes = _experiment(root, path)
+    notes += [f"{link.name} has factor 0: it carries nothing, and the energy check does not see it"
+              for link in links if link.sign == 0.0]
     return System(path, system.get("name") or root.get("name") or path.stem, components, variables,
                   connections.bonds(links, variables), bindings, connectors, system_outputs, stop_time, step, notes)
 
@@ -200,7 +202,7 @@ def _inside(path, folder, source, what):
     return resolved
 
 
-def _connectors(path, element, name, variables):
+def _connectors(path, element, name, variables, units):
     block = _child(element, "Connectors")
     connectors = _children(block, "Connector") if block is not None else []
     for connector in connectors:
@@ -211,6 +213,13 @@ def _connectors(path, element, name, variables):
         if kind in ("input", "output", "parameter", "calculatedParameter") and variable.causality != kind:
             raise SSPError(f"{path}: connector {name}.{connector.get('name')} is declared {kind}, but its FMU's "
                            f"variable has causality {variable.causality}")
+        typed = next((c for c in connector if _local(c.tag) in REAL_TYPES | INTEGER_TYPES), None)
+        unit = typed.get("unit") if typed is not None else None
+        if unit and variable.unit and unit != variable.unit and units.get(unit) != units.get(variable.unit):
+            # the masters convert between the FMUs' own units; a connector's is the variable's, named
+            raise SSPError(f"{path}: connector {name}.{connector.get('name')} declares unit {unit!r}, but its FMU's "
+                           f"variable is in {variable.unit!r}: declare {variable.unit!r} (or one defined the same), "
+                           "or no unit")
     return connectors
 
 

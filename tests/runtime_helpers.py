@@ -54,7 +54,7 @@ ME_RTOL = 1e-11
 
 VR = {name: i for i, name in enumerate(
     ["m1", "m2", "k1", "k2", "d2", "g", "h0", "rtol", "atol", "kc", "F", "x1", "v1", "x2", "v2",
-     "der(x1)", "der(v1)", "der(x2)", "der(v2)", "position", "force", "Fs", "acceleration"])}
+     "der(x1)", "der(v1)", "der(x2)", "der(v2)", "position", "force", "Fs", "acceleration", "force.low", "force.high"])}
 STATES = [VR[n] for n in ("x1", "v1", "x2", "v2")]
 DERIVATIVES = [VR[n] for n in ("der(x1)", "der(v1)", "der(x2)", "der(v2)")]
 OUTPUTS = [VR[n] for n in ("position", "force", "acceleration")]

@@ -139,6 +139,21 @@ def test_stiff_sub_system_takes_no_tiny_steps_and_kinks_are_located(fmu):
     assert len([m for c, m in messages if c == "logEvents"]) == kinks
 
 
+def test_a_steps_extremes_between_two_samples_are_kept(fmu):
+    # a contact lasts pi sqrt(m1 / kc) = 31 ms: samples 20 ms apart miss its peak (by 0.7 %), the
+    # runtime's extremes over each step (every integrator step, just past each kink) keep it
+    h = 20e-3
+    run = simulate_fmu(str(fmu[0]), fmi_type="CoSimulation", stop_time=STOP, output_interval=h,
+                       start_values={"F": F_CONST}, output=["force", "force.low", "force.high"])
+    t = np.linspace(0.0, STOP, 400001)  # 2.5 us: the true peak to within the curvature over that
+    true = np.max(KC * np.maximum(0.0, -reference(t, lambda t: F_CONST)[0]))
+    assert np.max(run["force"]) < (1 - 3e-3) * true  # what the samples say
+    # the integrator's step ends sample the peak: within its curvature over a step, and the tolerance
+    assert np.max(run["force.high"]) == pytest.approx(true, rel=1e-3, abs=TOL_FORCE)
+    assert np.all(run["force.low"] <= run["force"]) and np.all(run["force"] <= run["force.high"])
+    assert np.min(run["force.low"]) == 0.0  # out of contact: no force, never a negative one
+
+
 def test_status_functions(fmu):
     cs = initialized(fmu)
     cs.doStep(0.0, DT)
@@ -214,6 +229,7 @@ ZERO_CONFIG = """
 #define N_INPUTS 0
 #define N_OUTPUTS 0
 #define N_EVENT_INDICATORS 0
+#define N_TRACKED 0
 #define VR_RTOL 1
 #define VR_ATOL 2
 """
@@ -232,6 +248,7 @@ const double STATE_NOMINAL[1] = {1.0};
 const unsigned DERIVATIVE_VR[1] = {4};
 const unsigned INPUT_VR[1] = {0};
 const unsigned OUTPUT_VR[1] = {0};
+const unsigned TRACKED_VR[1] = {0}, LOW_VR[1] = {0}, HIGH_VR[1] = {0};
 void model_start_values(ModelData *m) { m->r[0] = 1.0; m->r[1] = 1e-6; m->r[2] = 1e-9; }
 int model_check_parameters(const ModelData *m, char *msg, size_t size) {
     (void)m; (void)msg; (void)size; return 0; }

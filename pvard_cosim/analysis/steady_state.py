@@ -141,19 +141,27 @@ def steady_state(frame, rpm, amplitude, flat_at, travel, persist=1.0):
 def window_metrics(frame, window, rpm, amplitude, flat_at, travel):
     """The metrics of the revolutions ``window`` (index arrays of ``frame``): the amplitude is
     the largest half swing of x_top over them, the others the extremes and means over all."""
-    x, delta, force = (frame[c].to_numpy() for c in ("x_top", "delta_stack", "F_bit"))
-    time = frame["time"].to_numpy()
+    x, force, time = (frame[c].to_numpy() for c in ("x_top", "F_bit", "time"))
     steady = np.unique(np.concatenate(window))
+    (stack_min, stack_max), (force_min, force_max) = (_extremes(frame, name, steady) for name in ("delta_stack", "F_bit"))
     metrics = {
         "x_top_amplitude": float(max(np.ptp(x[r]) for r in window) / 2),
-        "delta_stack_min": float(np.min(delta[steady])), "delta_stack_max": float(np.max(delta[steady])),
-        "F_bit_min": float(np.min(force[steady])), "F_bit_mean": time_mean(force[steady], time[steady]),
-        "F_bit_max": float(np.max(force[steady])),
-        "stroke_used": float(np.max(delta[steady]) / travel),
-        "flat": bool(np.max(delta[steady]) >= flat_at), "lift_off": bool(np.min(delta[steady]) <= 0.0),
+        "delta_stack_min": stack_min, "delta_stack_max": stack_max,
+        "F_bit_min": force_min, "F_bit_mean": time_mean(force[steady], time[steady]), "F_bit_max": force_max,
+        "stroke_used": stack_max / travel, "flat": bool(stack_max >= flat_at), "lift_off": bool(stack_min <= 0.0),
     }
     metrics["energy_dissipated_per_cycle"], metrics["energy_error"] = _energies(frame, window, rpm, amplitude)
     return metrics
+
+
+def _extremes(frame, name, rows):
+    """(least, greatest) of ``name`` over ``rows``: from the FMU's own extremes between the rows
+    (``<name>_low``/``_high``: every integrator step, kinks located), where the run has them, else
+    from the samples (which miss a spike at a landing between two of them)."""
+    if f"{name}_low" in frame:
+        return float(np.min(frame[f"{name}_low"].to_numpy()[rows])), float(np.max(frame[f"{name}_high"].to_numpy()[rows]))
+    values = frame[name].to_numpy()[rows]
+    return float(np.min(values)), float(np.max(values))
 
 
 def _energies(frame, window, rpm, amplitude):

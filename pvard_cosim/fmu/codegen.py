@@ -87,7 +87,12 @@ def generate(model, table, identifier, cse=True):
               _array("DERIVATIVE_VR", derivative_vrs, "N_STATES"),
               _array("INPUT_VR", [vr_of(u) for u in model.inputs], "N_INPUTS"),
               _array("OUTPUT_VR", [vr_of(y) for y in model.outputs], "N_OUTPUTS"),
-              _array("STATE_NOMINAL", [repr(by_symbol[x].nominal) for x in model.states], "N_STATES", "double"), ""]
+              _array("STATE_NOMINAL", [repr(by_symbol[x].nominal) for x in model.states], "N_STATES", "double")]
+    tracked = [v for v in table if v.tracks is not None]
+    lows, highs = tracked[0::2], tracked[1::2]  # EXTREMES: low, then high, of each output
+    lines += [_array("TRACKED_VR", [v.tracks.vr for v in lows], "N_TRACKED"),
+              _array("LOW_VR", [v.vr for v in lows], "N_TRACKED"),
+              _array("HIGH_VR", [v.vr for v in highs], "N_TRACKED"), ""]
     lines += _start_values(table)
     lines += _check_parameters(table)
     lines += _initialize(model, by_symbol, names, code)
@@ -106,6 +111,7 @@ def generate(model, table, identifier, cse=True):
               f"#define N_REALS {len(reals)}", f"#define N_INTEGERS {len(integers)}",
               f"#define N_STATES {len(model.states)}", f"#define N_INPUTS {len(model.inputs)}",
               f"#define N_OUTPUTS {len(model.outputs)}", f"#define N_EVENT_INDICATORS {len(model.event_indicators)}",
+              f"#define N_TRACKED {sum(v.tracks is not None for v in table) // 2}",
               f"#define VR_RTOL {solver['rtol']}", f"#define VR_ATOL {solver['atol']}"]
     return config, "\n".join(lines) + "\n"
 

@@ -13,6 +13,13 @@ SOLVER_PARAMETERS = (
 )
 
 
+# Every Real output's least and greatest value over each Co-Simulation step, kept by the runtime
+# at each accepted integrator step: what a sample at the communication points misses (a bit
+# force's spike at a landing lasts a fraction of a millisecond), appended after the model's
+# variables so that theirs keep their value references.
+EXTREMES = (("low", "least"), ("high", "greatest"))
+
+
 @dataclass
 class FmuVariable:
     name: str
@@ -28,6 +35,7 @@ class FmuVariable:
     description: str = ""
     symbol: object = None
     derivative_of: object = None  # the FmuVariable this is the derivative of
+    tracks: object = None         # the output whose extreme over a step this is (EXTREMES)
     nominal: float = None
     vr: int = 0
     index: int = 0       # 1-based position in ModelVariables
@@ -78,6 +86,11 @@ def variable_table(model):
         if unknown not in placed and unknown not in states:
             table.append(base(unknown, "local", "continuous", "calculated"))
 
+    for output in [v for v in table if v.causality == "output" and v.type == "Real"]:
+        for end, word in EXTREMES:
+            table.append(FmuVariable(f"{output.name}.{end}", "Real", "local", "continuous", "calculated", None,
+                                     output.unit, description=f"the {word} {output.name} over the last communication "
+                                     "step (at every integrator step, just past each located kink)", tracks=output))
     counters = {"Real": 0, "Integer": 0}
     for index, variable in enumerate(table, 1):
         variable.index = index

@@ -26,8 +26,10 @@ def cosimulate(system, *, master=DEFAULT, step=None, stop_time=None, parameters=
                extrapolation=None, output_interval=None, until=None, every=None, as_frame=True, output=None,
                replace=None, on_rows=None):
     """Co-simulate ``system``'s component FMUs; a DataFrame with ``time``, the system outputs
-    (``x_top``, ``delta_stack``, ``F_bit``, ...: the names and meaning of the system FMU) and,
-    cumulative from t = 0 [J], ``energy_residual`` (the coupling's energy residual: zero for a
+    (``x_top``, ``delta_stack``, ``F_bit``, ...: the names and meaning of the system FMU), the
+    least and greatest stack compression and bit force since the previous row
+    (``delta_stack_low``/``_high``, ``F_bit_low``/``_high``: the FMUs' own, at every integrator
+    step with its kinks located, which a sample misses at a landing) and, cumulative from t = 0 [J], ``energy_residual`` (the coupling's energy residual: zero for a
     perfect exchange), ``energy_exchanged`` (what the couplings carried) and ``energy_source``
     (what the rock put in). The default master and step
     meet the validation targets (validation.md). The run is kept as ``result.attrs["master"]``

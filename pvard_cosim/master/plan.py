@@ -61,7 +61,7 @@ def plan(system, parameters=None, folder=FMUS):
     outputs = {name: _sources(terms) for name, terms in coupling["outputs"].items()}
     links = [Link(**link, quantity="force" if link["input"].endswith(".f") else "velocity") for link in coupling["links"]]
     sources = frozenset(c for c, path in components.items() if is_source(model_description(str(path))))
-    return Plan(system, components, links, component_parameters, outputs, variables, sources)
+    return Plan(system, components, links, component_parameters, with_extremes(outputs, variables), variables, sources)
 
 
 def _combination(terms, values):
@@ -83,5 +83,28 @@ def system_plan(system, parameters=None, folder=FMUS):
     if unknown:
         raise ValueError(f"{system} has no parameter {', '.join(unknown)}")
     outputs = {v.name: (0.0, {("system", v.name): 1.0}) for v in variables.values() if v.causality == "output"}
-    return Plan(system, {"system": path}, [], {"system": {n: float(v) for n, v in (parameters or {}).items()}}, outputs,
-                {"system": variables})
+    return Plan(system, {"system": path}, [], {"system": {n: float(v) for n, v in (parameters or {}).items()}},
+                with_extremes(outputs, {"system": variables}), {"system": variables})
+
+
+# The system outputs whose extremes a run reports (the steady state's stack range and bit force),
+# each with the least and greatest value since the previous row: ``<name>_low``, ``<name>_high``,
+# from the FMU's own extremes over each step (fmu.variables.EXTREMES), where it keeps them.
+EXTREME_OUTPUTS = ("delta_stack", "F_bit")
+EXTREME_COLUMNS = tuple(f"{name}_{end}" for name in EXTREME_OUTPUTS for end in ("low", "high"))
+
+
+def with_extremes(outputs, variables):
+    """``outputs`` with ``<name>_low``/``_high`` for each of EXTREME_OUTPUTS that one variable of
+    one FMU gives (times a coefficient: a negative one swaps them) and whose extremes it keeps."""
+    found = {name: o for name, o in outputs.items() if name not in EXTREME_COLUMNS}
+    for name in EXTREME_OUTPUTS:
+        constant, terms = found.get(name, (0.0, {}))
+        if len(terms) != 1:
+            continue
+        ((child, variable), coefficient), = terms.items()
+        ends = ("low", "high") if coefficient > 0 else ("high", "low")
+        if all(f"{variable}.{end}" in variables[child] for end in ends):
+            for column, end in zip(("low", "high"), ends):
+                found[f"{name}_{column}"] = (constant, {(child, f"{variable}.{end}"): coefficient})
+    return found

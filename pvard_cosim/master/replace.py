@@ -8,7 +8,7 @@ from dataclasses import replace as copy
 from pathlib import Path
 
 from ..catalog import model_description, model_variables
-from .plan import Plan
+from .plan import EXTREME_COLUMNS, Plan, with_extremes
 
 READABLE = ("output", "local", "parameter", "calculatedParameter", "input")
 
@@ -22,7 +22,8 @@ def replaced(the_plan, replace):
         raise ValueError(f"replace = {replace!r} must be a dict {{component: FMU path or (path, {{our name: yours}})}}")
     components, variables = dict(the_plan.components), dict(the_plan.variables)
     parameters = {child: dict(values) for child, values in the_plan.parameters.items()}
-    links, outputs, notes, problems = list(the_plan.links), dict(the_plan.outputs), [], []
+    links, notes, problems = list(the_plan.links), [], []
+    outputs = {o: terms for o, terms in the_plan.outputs.items() if o not in EXTREME_COLUMNS}  # kept if theirs keeps them
     for child, given in replace.items():
         if child not in components:
             raise ValueError(f"replace: {the_plan.system} has no component {child!r}; it has {', '.join(components)}")
@@ -60,7 +61,8 @@ def replaced(the_plan, replace):
     if problems:
         raise ValueError("replace: " + "; ".join(problems))
     # the rock stays the source however its FMU declares its dependencies (a PythonFMU's: none)
-    return Plan(the_plan.system, components, links, parameters, outputs, variables, the_plan.sources), notes
+    return Plan(the_plan.system, components, links, parameters, with_extremes(outputs, variables), variables,
+                the_plan.sources), notes
 
 
 def _given(child, given):

@@ -18,6 +18,7 @@ from ..engines import ORBITS
 from ..parameters import check, check_system
 from ..physics import excitation
 from ..lumped import DEFAULTS, start_names
+from ..master.plan import EXTREME_OUTPUTS
 
 ENGINES = ORBITS
 # Integrator tolerances of a period map: its round-off must stay well below the finite-difference
@@ -78,8 +79,12 @@ class FmuMap(PeriodMap):
         self.slave = slave(str(FMUS / f"{system}.fmu"), "orbits")  # not the masters' instance
         self.base = {**self.parameters, "rtol": rtol, "atol": rtol}
         self.state_vrs = [self.slave.vr(n.replace("_start", "")) for n in self.names]
-        self.outputs = [u.variable.name for u in self.slave.description.outputs]
-        self.output_vrs = [self.slave.vr(n) for n in self.outputs]
+        outputs = [u.variable.name for u in self.slave.description.outputs]
+        # and the extremes the FMU keeps between the samples (a spike at a landing), as a run's columns
+        tracked = [(f"{n}_{end}", f"{n}.{end}") for n in EXTREME_OUTPUTS if n in outputs for end in ("low", "high")
+                   if f"{n}.{end}" in self.slave.variables]
+        self.outputs = outputs + [column for column, _ in tracked]
+        self.output_vrs = [self.slave.vr(n) for n in outputs + [variable for _, variable in tracked]]
 
     def _run(self, rpm, x, samples):
         """Every run on the same communication grid, recorded or not, so that runs from

@@ -39,18 +39,20 @@ class Stage:
 STAGES = (
     Stage("spring-curves", "Disc-spring curves", "figures", "spring_curves_stage"),
     # revision 2: a peak is the largest stable orbit (a settled run or a followed branch), never an unsettled run;
-    # 3: a peak no continuation followed is refined between the grid speeds beside it; mm and kN; the rig's speeds
-    Stage("figure33", "Figure 33: damping ratio", "figures", "figure33", revision=3),
-    Stage("figure34", "Figure 34: excitation amplitude", "figures", "figure34", revision=3),
-    Stage("figure35", "Figure 35: spring stacking", "figures", "figure35", revision=3),
-    Stage("figure36", "Figure 36: weight on bit", "figures", "figure36", revision=3),
-    Stage("rigid", "Rigid against compliant string", "figures", "rigid_vs_compliant", revision=3),  # 3: refined peaks
+    # 3: a peak no continuation followed is refined between the grid speeds beside it; mm and kN; the rig's speeds;
+    # 4 (every stage that reports a run's extremes): the stack's range and the bit force from the FMU's own extremes
+    # between the samples, every integrator step with its kinks located (a landing's spike)
+    Stage("figure33", "Figure 33: damping ratio", "figures", "figure33", revision=4),
+    Stage("figure34", "Figure 34: excitation amplitude", "figures", "figure34", revision=4),
+    Stage("figure35", "Figure 35: spring stacking", "figures", "figure35", revision=4),
+    Stage("figure36", "Figure 36: weight on bit", "figures", "figure36", revision=4),
+    Stage("rigid", "Rigid against compliant string", "figures", "rigid_vs_compliant", revision=4),  # 3: refined peaks
     Stage("responses", "Where a curve folds: every stable orbit", "figures", "responses",
-          ("figure33", "figure34", "figure35", "figure36")),
+          ("figure33", "figure34", "figure35", "figure36"), revision=2),
     Stage("validation", "Validation against the reference ODE", "figures", "validation"),
     Stage("readings", "The study's open choices: eq. xii x plates", "readings", "readings"),
-    Stage("maps", "Operating maps: SDS and LDS", "maps", "maps", revision=2),  # 2: the SDS map followed; failures said
-    Stage("advice", "Advice: the tool settings to use", "advice", "advice", revision=2),  # 2: its verdicts as answers
+    Stage("maps", "Operating maps: SDS and LDS", "maps", "maps", revision=3),  # 2: the SDS map followed; failures said
+    Stage("advice", "Advice: the tool settings to use", "advice", "advice", revision=3),  # 2: its verdicts as answers
 )
 NAMES = [stage.name for stage in STAGES]
 RPM_STEP, QUICK_RPM_STEP = 10, 300

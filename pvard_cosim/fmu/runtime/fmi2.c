@@ -22,7 +22,7 @@
 /* Counts as variables: a loop bound like `k < N_INPUTS` with a zero count would trip
  * -Wtype-limits. */
 static const size_t NR = N_REALS, NI = N_INTEGERS, NX = N_STATES, NU = N_INPUTS,
-                    NY = N_OUTPUTS, NZ = N_EVENT_INDICATORS;
+                    NY = N_OUTPUTS, NZ = N_EVENT_INDICATORS, NT = N_TRACKED;
 
 /* fmi2DoStep fails when the importer's time differs from the instance time by more. */
 #define TIME_TOLERANCE(t) (1e-9 * fmax(1.0, fabs(t)))
@@ -289,6 +289,14 @@ static fmi2Status update(Instance *s, const char *f) {
     return fmi2OK;
 }
 
+/* The tracked outputs' extremes over a Co-Simulation step: from their values at its start, then
+ * at the end of every accepted integrator step (just past each located kink, where a force
+ * jumps), so that a spike between two communication points is kept. */
+static void track_from_here(Instance *s) {
+    size_t k;
+    for (k = 0; k < NT; k++) s->s.m.r[LOW_VR[k]] = s->s.m.r[HIGH_VR[k]] = s->s.m.r[TRACKED_VR[k]];
+}
+
 static void start(Instance *s) {
     Category k;
     memset(&s->s, 0, sizeof s->s);
@@ -520,10 +528,9 @@ FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     Instance *s = enter(c, "fmi2ExitInitializationMode", INITIALIZATION_MODE);
     if (!s) return fmi2Error;
     s->dirty = true;
-    if (update(s, "fmi2ExitInitializationMode") != fmi2OK ||
-        check_all_finite(s, "fmi2ExitInitializationMode") != fmi2OK) {
-        return fmi2Error;
-    }
+    if (update(s, "fmi2ExitInitializationMode") != fmi2OK) return fmi2Error;
+    track_from_here(s);
+    if (check_all_finite(s, "fmi2ExitInitializationMode") != fmi2OK) return fmi2Error;
     s->s.state = s->type == fmi2ModelExchange ? EVENT_MODE : STEP_COMPLETE;
     s->s.last_successful_time = s->s.m.time;
     return fmi2OK;
@@ -1057,6 +1064,20 @@ static int indicators(void *ctx, double t, const double *x, double *z) {
     return 0;
 }
 
+/* ... and at the end of every accepted integrator step. */
+static void on_step(void *ctx, double t, const double *x) {
+    Instance *s = (Instance *)ctx;
+    size_t k;
+    if (NT == 0) return;
+    set_point(s, t, x);
+    model_evaluate(&s->s.m);
+    for (k = 0; k < NT; k++) {
+        const double v = s->s.m.r[TRACKED_VR[k]];
+        if (v < s->s.m.r[LOW_VR[k]]) s->s.m.r[LOW_VR[k]] = v;
+        if (v > s->s.m.r[HIGH_VR[k]]) s->s.m.r[HIGH_VR[k]] = v;
+    }
+}
+
 static void on_event(void *ctx, double t) {
     log_debug((const Instance *)ctx, fmi2OK, LOG_EVENTS, "fmi2DoStep: kink located at t = %.17g",
               t);
@@ -1075,6 +1096,7 @@ static fmi2Status integrate(Instance *s, double t0, double t1) {
     p.jacobian = jacobian;
     p.indicators = indicators;
     p.on_event = on_event;
+    p.on_step = on_step;
     p.rtol = s->s.m.r[VR_RTOL];
     p.atol = s->s.m.r[VR_ATOL];
     p.nominal = STATE_NOMINAL;
@@ -1085,6 +1107,11 @@ static fmi2Status integrate(Instance *s, double t0, double t1) {
     s->t_step = t0;
     for (k = 0; k < NU; k++) s->u_step[k] = s->s.m.r[INPUT_VR[k]];
     for (k = 0; k < NX; k++) s->x[k] = s->s.m.r[STATE_VR[k]];
+    if (NT > 0) { /* the outputs at the step's start, with the inputs given for it */
+        set_point(s, t0, s->x);
+        model_evaluate(&s->s.m);
+        track_from_here(s);
+    }
 
     if (rodas4_integrate(&p, &s->s.h, &s->stats, &t, t1, s->x, msg, sizeof msg) != 0) {
         set_point(s, t, s->x);

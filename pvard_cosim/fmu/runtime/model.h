@@ -10,6 +10,7 @@
  *   N_STATES              continuous states
  *   N_INPUTS, N_OUTPUTS   Real inputs / outputs
  *   N_EVENT_INDICATORS    zero-crossing functions (kinks of Piecewise laws)
+ *   N_TRACKED             Real outputs whose extremes over a step the runtime keeps
  *   VR_RTOL, VR_ATOL      value references of the Real parameters that set the Co-Simulation
  *                         integrator's relative and absolute tolerance
  * All counts may be 0; arrays are declared with at least one element.
@@ -49,6 +50,11 @@ extern const unsigned STATE_VR[AT_LEAST_ONE(N_STATES)];      /* Real vr of each 
 extern const unsigned DERIVATIVE_VR[AT_LEAST_ONE(N_STATES)]; /* Real vr of der(x_k) */
 extern const unsigned INPUT_VR[AT_LEAST_ONE(N_INPUTS)];      /* Real vr of each input u_k */
 extern const unsigned OUTPUT_VR[AT_LEAST_ONE(N_OUTPUTS)];    /* Real vr of each output y_k */
+/* The Real outputs whose extremes over a Co-Simulation step the runtime keeps (at every accepted
+ * integrator step), and the Real vrs of their least and greatest values (locals). */
+extern const unsigned TRACKED_VR[AT_LEAST_ONE(N_TRACKED)];
+extern const unsigned LOW_VR[AT_LEAST_ONE(N_TRACKED)];
+extern const unsigned HIGH_VR[AT_LEAST_ONE(N_TRACKED)];
 /* Typical magnitude of each state: the absolute tolerance of an integrator is atol*nominal
  * (fmi2GetNominalsOfContinuousStates; fmpy's CVODE uses rtol*nominal). */
 extern const double STATE_NOMINAL[AT_LEAST_ONE(N_STATES)];

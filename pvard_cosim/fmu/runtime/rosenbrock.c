@@ -259,6 +259,7 @@ static Failure advance(const Rodas4Problem *p, const Work *w, Rodas4Stats *stats
             stats->events++;
             if (p->on_event) p->on_event(p->ctx, *t);
         }
+        if (p->on_step) p->on_step(p->ctx, *t, y);
         if (rejected || crossed) {
             *h = fmin(hs * fac, hs);
         } else if (last) {

@@ -18,6 +18,7 @@ typedef int (*Rodas4Rhs)(void *ctx, double t, const double *y, double *f);
 typedef int (*Rodas4Jacobian)(void *ctx, double t, const double *y, double *dfdy, double *ft);
 typedef int (*Rodas4Indicators)(void *ctx, double t, const double *y, double *z);
 typedef void (*Rodas4EventHook)(void *ctx, double t);
+typedef void (*Rodas4StepHook)(void *ctx, double t, const double *y);
 
 typedef struct {
     size_t n, nz;
@@ -26,6 +27,8 @@ typedef struct {
     Rodas4Jacobian jacobian;
     Rodas4Indicators indicators; /* may be NULL when nz == 0 */
     Rodas4EventHook on_event;    /* may be NULL; called once per located event */
+    Rodas4StepHook on_step;      /* may be NULL; called at the end of every accepted step (just
+                                  * past a located event: the values after its kink) */
     double rtol, atol;
     const double *nominal;       /* n entries: the absolute tolerance of y_k is atol*nominal[k] */
     unsigned long max_steps;     /* attempted steps per call of rodas4_integrate */

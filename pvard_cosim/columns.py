@@ -25,7 +25,12 @@ COLUMNS = {
                              "its static equilibrium, down positive) over a revolution of the steady window: the last "
                              "revolution once settled, else those of the run's second half; 0 unexcited."),
     "delta_stack_min": ("m", "The least compression of the stack over the steady window, static compression included "
-                             "(compression positive; 0 or less: lifted off); empty for the rigid string."),
+                             "(compression positive; 0 or less: lifted off); empty for the rigid string. This and "
+                             "the other extremes are the FMUs' own between the samples (every integrator step, "
+                             "kinks located): the system FMU's within 0.05 um and 0.3 N of the reference's where the "
+                             "stack lands every revolution, the co-simulation's at its 1 ms step within 16 um and "
+                             "0.54 % of the bit force's swing, and a co-simulated row within 1 % of a flag's "
+                             "threshold is run again at 0.2 ms, within 1.2 um and 0.07 % (tools/extremes_error.py)."),
     "delta_stack_max": ("m", "The largest compression of the stack over the steady window, static compression included "
                              "(compression positive); empty for the rigid string."),
     "F_bit_min": ("N", "The least bit-rock force over the steady window (compression positive; 0 or less: the bit left "

@@ -322,3 +322,25 @@ def test_a_step_no_point_would_run_at_is_refused():
 def test_enough_must_be_a_group_and_a_test():
     with pytest.raises(ValueError, match=r"enough = 5 must be a pair \(group, test\) of functions"):
         sweep.run_points("CompliantSDS", [{"rpm": 0.0}], enough=5, progress=False)
+
+
+def test_a_bit_contact_called_near_zero_is_called_again_at_a_fifth_of_the_step():
+    # CompliantLDS at 604 rpm: the bit leaves the rock, down to -45 N by the reference sampled every
+    # 20 us (tools/extremes_error.py); the co-simulation's 1 ms step smears the rubbers' jump at each
+    # landing and called it in contact, +10 N: within 1 % of the 10.8 kN swing of zero, so re-run
+    point = {"spring": 3, "I": 20, "J": 2, "wob": 5e3, "zeta": 0.15, "amplitude": 0.5e-3, "rpm": 604.0}
+    coarse = sweep.simulate_point("CompliantLDS", point, refine=False)
+    assert 0 < coarse["F_bit_min"] and sweep.point.near_a_threshold(coarse, math.inf)
+    row = sweep.simulate_point("CompliantLDS", point)
+    assert row["F_bit_min"] < 0 and row["converged"] and row["error"] == ""
+    assert row["macro_steps"] / row["simulated_time"] == pytest.approx(5 / 1e-3, rel=0.05)  # a 0.2 ms step
+
+
+def test_a_row_far_from_every_threshold_is_not_run_again():
+    from pvard_cosim.sweep.point import near_a_threshold
+
+    far = {"F_bit_min": 500.0, "F_bit_max": 1300.0, "delta_stack_min": 3e-3, "delta_stack_max": 12e-3}
+    assert not near_a_threshold(far, 24.4e-3)
+    assert near_a_threshold({**far, "delta_stack_min": 0.05e-3}, 24.4e-3)  # lift-off within 1 % of the 12 mm swing
+    assert near_a_threshold({**far, "delta_stack_max": 24.35e-3}, 24.4e-3)  # flat
+    assert not near_a_threshold({**far, "delta_stack_min": math.nan, "delta_stack_max": math.nan}, math.inf)  # rigid

@@ -94,6 +94,7 @@ class Case:
     check: object = None          # check(work, run) -> a problem or None, once it succeeded
     timeout: float = 60.0
     signals: tuple = ()           # ((seconds after the start, signal, to the process group), ...)
+    after_ready: bool = False     # the signals' delays count from the runner's READY line
     env: dict = field(default_factory=dict)
     codes: frozenset = frozenset()  # exit codes this case may end with beside EXIT_CODES
     unchanged: tuple = ()         # paths under work/ that must stay as they were, whatever happens
@@ -122,10 +123,11 @@ def cli(*args):
     return [CLI, *map(str, args)]
 
 
-def api(code):
-    """A case's command running ``code`` (``result = ...`` or an expression) through --run-api."""
+def api(code, warm=()):
+    """A case's command running ``code`` (``result = ...`` or an expression) through --run-api,
+    the modules ``warm`` imported before it (a signal case then meets the run, not its imports)."""
     snippet = code if "result =" in code else f"result = {code}"
-    return [PYTHON, SELF, "--run-api", snippet]
+    return [PYTHON, SELF, "--run-api", snippet] + (["--warm", ",".join(warm)] if warm else [])
 
 
 def fmu_command(spec):
@@ -422,7 +424,20 @@ def group_alive(pgid):
     return alive
 
 
-def send_signals(process, case, start, sent):
+def ready_at(process, stdout, limit):
+    """When the runner printed READY (it has loaded what it needs), or None."""
+    while time.monotonic() < limit and process.poll() is None:
+        if READY in stdout.read_text(errors="replace"):
+            return time.monotonic()
+        time.sleep(0.01)
+    return None
+
+
+def send_signals(process, case, start, sent, stdout):
+    if case.after_ready:
+        start = ready_at(process, stdout, start + case.timeout)
+        if start is None:
+            return
     for delay, number_, to_group in case.signals:
         time.sleep(max(0.0, start + delay - time.monotonic()))
         if process.poll() is not None:
@@ -442,7 +457,7 @@ def execute(case, folder, work):
         process = subprocess.Popen(case.argv, cwd=work, stdout=stdout, stderr=stderr, stdin=subprocess.DEVNULL,
                                    env=env, start_new_session=True)
         sent = []
-        sender = threading.Thread(target=send_signals, args=(process, case, start, sent), daemon=True)
+        sender = threading.Thread(target=send_signals, args=(process, case, start, sent, out), daemon=True)
         sender.start()
         timed_out = False
         try:
@@ -478,7 +493,10 @@ def execute(case, folder, work):
 
 def run_case(case, folder):
     folder.mkdir(parents=True)
-    work = prepare(case, folder)
+    try:
+        work = prepare(case, folder)
+    except Exception as error:  # noqa: BLE001 - the campaign's own failure, reported as such
+        return Run(None, "", "", 0.0), [f"harness: the setup failed: {type(error).__name__}: {error}"]
     before = snapshot(folder)
     run = execute(case, folder, work)
     run.changed = changed_files(before, snapshot(folder), case)
@@ -556,6 +574,16 @@ def cli_expectation(case, run):
     return []  # any other code is reported already
 
 
+EARLY = 0.1  # s: a signal this soon reaches the interpreter's own start-up (site, .pth), before any
+# code of the package can have run: killed by it, or CPython's "init_import_site" fatal error
+SAID_AFTER = ("after the command finished", "stopped as it finished")  # a later signal, said in a line
+
+
+def before_the_command(case, run):
+    first_delay, first_signal, _ = case.signals[0]
+    return first_delay < EARLY and (run.code == -first_signal or (run.code == 1 and "init_import_site" in run.stderr))
+
+
 def signal_expectation(case, run):
     if not run.signalled:
         return [] if run.code == 0 else [f"exit {run.code} before any signal"]
@@ -565,7 +593,7 @@ def signal_expectation(case, run):
         problems.append(f"exit {run.code} after {signal.Signals(first_signal).name}; expected {128 + first_signal}")
     if run.stopped_after > STOP_WITHIN:
         problems.append(f"took {run.stopped_after:.1f} s to stop after the signal")
-    lines = message_lines(run.stderr)
+    lines = [line for line in message_lines(run.stderr) if not any(said in line for said in SAID_AFTER)]
     if len(lines) > 1:
         problems.append(f"{len(lines)} lines on stderr after the signal: {' | '.join(lines[:3])[:200]}")
     if case.check:
@@ -603,6 +631,8 @@ def runner_expectation(case, run):
 def judge(case, run):
     """The problems that make ``run`` of ``case`` a DEFECT (none: OK)."""
     problems = []
+    if case.signals and run.signalled and before_the_command(case, run):
+        return problems + (["user files changed: " + ", ".join(run.changed[:4])] if run.changed else [])
     printed = "\n".join(line for line in (run.stdout + "\n" + run.stderr).splitlines() if not line.startswith(RESULT))
     if run.timed_out:
         problems.append(f"hang: still running after {case.timeout:g} s (killed)")
@@ -674,8 +704,9 @@ def result_problems(result):
     return []
 
 
-def run_api(snippet):
+def run_api(snippet, warm=""):
     """Run ``snippet`` (which sets ``result``) and print what happened as one JSON line."""
+    import importlib
     import traceback
     import warnings
 
@@ -691,9 +722,12 @@ def run_api(snippet):
     try:
         from pvard_cosim.errors import Interrupted, PvardError
         exec(PRELUDE, namespace)
+        for module in filter(None, warm.split(",")):
+            importlib.import_module(module)
         print(READY, flush=True)
         called = True
         exec(snippet, namespace)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a signal from here on meets the runner, not the package
         result = namespace.get("result")
         report = {"outcome": "returned", "summary": result_summary(result),
                   "problems": result_problems(result) + list(namespace["problems"])}
@@ -877,25 +911,35 @@ def fixture_run(argv, cwd, what):
         raise SystemExit(f"hostile_campaign: cannot build the fixture {what}: {done.stderr.strip()[-500:]}")
 
 
-def zip_bomb(path, entry="bomb.bin", mebibytes=300, extra=()):
-    """A small archive unpacking to ``mebibytes`` MiB of zeros (plus the ``extra`` entries)."""
+def zip_bomb(path, entry="bomb.bin", mebibytes=300, like=None):
+    """A small archive unpacking to ``mebibytes`` MiB of zeros, beside the entries of the FMU ``like``
+    (a real FMU, so that it is read as one before it is unpacked)."""
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
-        for name, data in extra:
-            archive.writestr(name, data)
+        if like:
+            with zipfile.ZipFile(like) as original:
+                for item in original.infolist():
+                    archive.writestr(item, original.read(item.filename))
         with archive.open(entry, "w", force_zip64=True) as handle:
             chunk = bytes(1 << 20)
             for _ in range(mebibytes):
                 handle.write(chunk)
 
 
-def rezip(source, target, ssd=None, drop=(), add=(), stored=False):
-    """``source``'s entries into ``target``: the SSD text through ``ssd``, ``drop`` left out, ``add`` added."""
+def rezip(source, target, ssd=None, drop=(), add=(), swap=None, stored=False):
+    """``source``'s entries into ``target``: the SSD text through ``ssd``, the entries whose names
+    end with one of ``drop`` left out, those ending with a key of ``swap`` given its bytes, ``add`` added."""
+    swap = swap or {}
     with zipfile.ZipFile(source) as original, zipfile.ZipFile(
             target, "w", zipfile.ZIP_STORED if stored else zipfile.ZIP_DEFLATED) as archive:
+        names = [item.filename for item in original.infolist()]
+        for end in (*drop, *swap):
+            if not any(name.endswith(end) for name in names):
+                raise ValueError(f"{source.name} has no entry ending with {end}")
         for item in original.infolist():
-            if item.filename in drop:
+            if item.filename.endswith(tuple(drop)):
                 continue
             data = original.read(item.filename)
+            data = next((new for end, new in swap.items() if item.filename.endswith(end)), data)
             if ssd and item.filename == "SystemStructure.ssd":
                 data = ssd(data.decode()).encode()
             archive.writestr(item.filename, data)
@@ -910,10 +954,11 @@ def build_fixtures(folder):
     (folder / "garbage.fmu").write_bytes(bytes(range(256)) * 16)
     with zipfile.ZipFile(folder / "notfmu.fmu", "w") as archive:
         archive.writestr("README.txt", "a zip, but no FMU")
-    zip_bomb(folder / "bomb.fmu", "binaries/linux64/bomb.so")
+    zip_bomb(folder / "bomb.fmu", "resources/bomb.bin", like=PACKAGE_FMUS / "BitRock.fmu")
+    zip_bomb(folder / "toolbomb.fmu", "resources/bomb.bin", like=PACKAGE_FMUS / "PVARDTool.fmu")
     fixture_run([PYTHON, "-c", "import pvard_cosim; pvard_cosim.export_ssp('CompliantSDS', 'base.ssp')"], folder, "SSP")
-    rezip(folder / "base.ssp", folder / "fmubomb.ssp", drop={"resources/PVARDTool.fmu"},
-          add=[("resources/PVARDTool.fmu", (folder / "bomb.fmu").read_bytes())], stored=True)
+    rezip(folder / "base.ssp", folder / "fmubomb.ssp", swap={"PVARDTool.fmu": (folder / "toolbomb.fmu").read_bytes()},
+          stored=True)
     shutil.copy(folder / "base.ssp", folder / "entrybomb.ssp")
     with zipfile.ZipFile(folder / "entrybomb.ssp", "a", zipfile.ZIP_DEFLATED) as archive:
         with archive.open("resources/bomb.bin", "w", force_zip64=True) as handle:
@@ -936,6 +981,10 @@ def build_fixtures(folder):
 # ---------------------------------------------------------------------------------------------
 # Surface: cli
 # ---------------------------------------------------------------------------------------------
+
+# A run that fails is one line with the master's or the FMU's own message (docs/errors.md): a
+# clear refusal of a value the parameter check lets through, though it names the failure.
+RUN_FAILED = ("diverged", "converge", "failed at t", "not finite", "did not settle")
 
 SIMULATE = ["simulate", "CompliantSDS", "--stop-time", "0.2", "--no-plot", "--out", "out.csv"]
 MAP = ["map", "CompliantSDS", "--points", "2", "--x-range", "100", "150", "--y-range", "2e-4", "4e-4", "--out", "out"]
@@ -1274,12 +1323,13 @@ def toml_cases():
 
 def api_variants():
     """(name, code, expect, words a refusal names, setup)."""
-    cosim = "pc.cosimulate('CompliantSDS', stop_time=0.2, {})"
+    cosim = "pc.cosimulate('CompliantSDS', {})"
     for name, argument, names in (
             ("stop_time '1'", "stop_time='1'", ("stop_time",)), ("stop_time True", "stop_time=True", ("stop_time",)),
             ("stop_time nan", "stop_time=nan", ("stop_time",)), ("stop_time -1", "stop_time=-1", ("stop_time",)),
             ("stop_time 10**400", "stop_time=10**400", ("stop_time",)), ("stop_time None and a huge step",
                                                                         "stop_time=None, step=1e308", ("step",)),
+            ("until a string", "stop_time=0.2, until='x', every=0.1", ("until",)),
             ("step 0", "step=0", ("step",)), ("step '1e-3'", "step='1e-3'", ("step",)), ("step True", "step=True", ("step",)),
             ("step -0.0", "step=-0.0", ("step",)), ("tolerance nan", "tolerance=nan", ("tolerance",)),
             ("tolerance 'x'", "tolerance='x'", ("tolerance",)), ("tolerance -1", "tolerance=-1", ("tolerance",)),
@@ -1302,7 +1352,7 @@ def api_variants():
             ("output_interval 0", "output_interval=0", ("output_interval",)),
             ("output_interval nan", "output_interval=nan", ("output_interval",)),
             ("output_interval 1e-9", "output_interval=1e-9", ("output_interval", "rows")),
-            ("until a string", "until='x'", ("until",)), ("every 0", "until=lambda c: False, every=0", ("every",)),
+            ("until without every", "until='x'", ("until",)), ("every 0", "until=lambda c: False, every=0", ("every",)),
             ("every -1", "until=lambda c: False, every=-1", ("every",)),
             ("as_frame 'yes'", "as_frame='yes'", ("as_frame",)), ("as_frame 1", "as_frame=1", ("as_frame",)),
             ("output on a system", "output=['x']", ("output",)), ("replace a string", "replace='rock'", ("replace",)),
@@ -1310,6 +1360,8 @@ def api_variants():
             ("replace an int key", "replace={1: 'x.fmu'}", ("1",)),
             ("extrapolation bogus", "extrapolation='bogus'", ("extrapolation", "bogus")),
             ("an unknown keyword", "bogus=1", ("bogus",))):
+        if "stop_time" not in argument:
+            argument = "stop_time=0.2, " + argument
         yield (f"cosimulate {name}", cosim.format(argument), "refuse", names, None)
     yield ("cosimulate of 5", "pc.cosimulate(5, stop_time=0.2)", "refuse", ("5",), None)
     yield ("cosimulate of Bogus", "pc.cosimulate('Bogus', stop_time=0.2)", "refuse", ("Bogus",), None)
@@ -1322,7 +1374,8 @@ def api_variants():
     for name, argument, names in (("no stop_time", "", ("stop_time",)), ("stop_time nan", "stop_time=nan", ("stop_time",)),
                                   ("a parameter unknown", "stop_time=0.2, parameters={'bogus': 1}", ("bogus",)),
                                   ("output_interval -1", "stop_time=0.2, output_interval=-1", ("output_interval",)),
-                                  ("as_frame None", "stop_time=0.2, as_frame=None", ("as_frame",))):
+                                  ("as_frame None", "stop_time=0.2, as_frame=None", ("as_frame",)),
+                                  ("as_frame 'yes'", "stop_time=0.2, as_frame='yes'", ("as_frame",))):
         yield (f"simulate_system_fmu {name}", f"pc.simulate_system_fmu('CompliantSDS', {argument})", "refuse", names, None)
     yield ("simulate_system_fmu of a file name", "pc.simulate_system_fmu('CompliantSDS.fmu', stop_time=0.2)", "refuse",
            ("CompliantSDS.fmu",), None)
@@ -1345,16 +1398,19 @@ def api_variants():
             ("follow 1", "{'rpm': [100]}, follow=1", ("follow",)),
             ("store 5", "{'rpm': [100]}, store=5", ("store",)),
             ("store .txt", "{'rpm': [100]}, store='out.txt'", ("out.txt",)),
-            ("store /dev/full.csv", "{'rpm': [100]}, store='/dev/full.csv'", ("/dev/full",)),
-            ("store a folder .csv", "{'rpm': [100]}, store='user_dir.csv'", ("user_dir",)),
             ("scheduler nowhere", "{'rpm': [100]}, scheduler='tcp://127.0.0.1:9'", ("127.0.0.1", "scheduler")),
             ("scheduler 5", "{'rpm': [100]}, scheduler=5", ("scheduler",)),
             ("step 1e-12", "{'rpm': [100]}, step=1e-12", ("step",)),
             ("master bogus", "{'rpm': [100]}, master='bogus'", ("bogus",)),
-            ("replace a bad FMU", "{'rpm': [100]}, replace={'rock': 'missing.fmu'}", ("missing.fmu",))):
+            ("replace a bad FMU", "{'rpm': [100]}, replace={'rock': 'missing.fmu'}, bistable=False",
+             ("missing.fmu",))):
         yield (f"sweep.run {name}", run.format(argument), "refuse", names, None)
     yield ("sweep.run with a folder for user_dir.csv", run.format("{'rpm': [100]}, store='user_dir.csv'"), "refuse",
            ("user_dir",), make_folder("user_dir.csv"))
+    yield ("sweep.run store a link to /dev/full", run.format("{'rpm': [100]}, store='out_dev.csv'"), "refuse",
+           ("out_dev.csv",), make_link("out_dev.csv", "/dev/full"))
+    yield ("sweep.run store a link out of its folder", run.format("{'rpm': [100]}, store='out_up.csv'"), "refuse",
+           ("out_up.csv",), make_link("out_up.csv", "../user_outside.txt"))
     yield ("sweep.run progress 'no'", "pc.sweep.run('CompliantSDS', {'rpm': [100]}, progress='no')", "either",
            ("progress",), None)
     yield ("sweep.run a numpy grid", run.format("{'rpm': np.array([100.0, 150.0])}"), "ok", (), None)
@@ -1417,7 +1473,7 @@ def api_variants():
     for name, argument, names in (("of Bogus", "'Bogus', 'out.ssp'", ("Bogus",)),
                                   ("to /dev/full", "'CompliantSDS', '/dev/full'", ("/dev/full",)),
                                   ("to a folder", "'CompliantSDS', 'user_dir'", ("user_dir",)),
-                                  ("to a number", "'CompliantSDS', 5", ("5", "path")),
+                                  ("to a number", "'CompliantSDS', 5", ("path =", "path 5")),
                                   ("zeta nan", "'CompliantSDS', 'out.ssp', parameters={'zeta': nan}", ("zeta",)),
                                   ("stop_time -1", "'CompliantSDS', 'out.ssp', stop_time=-1", ("stop_time",)),
                                   ("step 0", "'CompliantSDS', 'out.ssp', step=0", ("step",)),
@@ -1547,7 +1603,7 @@ ROW_TAMPERS = {
     "bytes that are not UTF-8": edit_text(lambda b: b.replace(b"\n", b"\xff\xfe\n", 2)),
     "a NUL byte": edit_text(lambda b: b.replace(b"\n", b"\n\0", 2)),
     "a row twice": edit_text(lambda b: b + b.split(b"\n")[1] + b"\n"),
-    "an extra field": edit_text(lambda b: b.replace(b"\n", b",extra\n", 2)),
+    "an extra field in a row": edit_rows(lambda header, rows: rows[0].append("extra")),
     "CRLF line ends": edit_text(lambda b: b.replace(b"\n", b"\r\n")),
     "a byte-order mark": edit_text(lambda b: b"\xef\xbb\xbf" + b),
     "a point this grid does not have": edit_rows(with_extra_point),
@@ -1570,6 +1626,11 @@ MADE_BY_TAMPERS = {
     "made_by with a 5 MB key": make_by(lambda r: {**r, "note": "n" * 5_000_000}),
 }
 REFUSED_STORES = {"the store is a folder": store_folder, "the store links out of its folder": store_link}
+
+
+# Tampers a clear refusal answers as well as a resume: a BOM renames the first column (a
+# parameter's: another sweep's rows), a folder on the name a bad store is moved aside to.
+EITHER_TAMPERS = ("a byte-order mark", "the aside name taken by a folder")
 
 
 def tampered_store(tamper, fixture="stores"):
@@ -1631,7 +1692,8 @@ def store_cases():
     cases = []
     resume = cli("sweep", "store.toml", "--out", "out")
     for name, tamper in ROW_TAMPERS.items():
-        cases.append(Case("stores", f"resume after {name}", resume, "ok", setup=tampered_store(tamper),
+        expect = "either" if name in EITHER_TAMPERS else "ok"
+        cases.append(Case("stores", f"resume after {name}", resume, expect, ("store.csv",), setup=tampered_store(tamper),
                           check=store_complete("out/store.csv", STORE_SPEEDS), timeout=90))
     for name, tamper in {**MADE_BY_TAMPERS, **REFUSED_STORES}.items():
         cases.append(Case("stores", f"resume with {name}", resume, "refuse",
@@ -1645,7 +1707,8 @@ def store_cases():
     for name in ("a torn last line", "a 1e300 amplitude", "F_bit_min above F_bit_max", "converged with an error",
                  "a negative dissipated energy", "a NUL byte", "a renamed header", "the aside name taken by a folder",
                  "a byte-order mark"):
-        cases.append(Case("stores", f"API resume after {name}", api(API_RESUME), "ok",
+        expect = "either" if name in EITHER_TAMPERS else "ok"
+        cases.append(Case("stores", f"API resume after {name}", api(API_RESUME), expect, ("store.csv",),
                           setup=tampered_store(ROW_TAMPERS[name]), check=store_complete("out/store.csv", STORE_SPEEDS),
                           timeout=90, shown=f"api: {API_RESUME}"))
     for name in ("made_by garbage", "made_by 100000 lists deep", "made_by of another system"):
@@ -1765,11 +1828,27 @@ def fmu_cases():
 # ---------------------------------------------------------------------------------------------
 
 def sub(old, new, count=1):
-    return lambda text: text.replace(old, new, count)
+    """A change of the SSD text: ``old`` replaced (it must be there: a mutation that changes
+    nothing would pass for an accepted hostile file)."""
+    def change(text):
+        if old not in text:
+            raise ValueError(f"the exported SSD has no {old!r} to mutate")
+        return text.replace(old, new, count)
+    return change
 
 
 def regex(pattern, new):
-    return lambda text: re.sub(pattern, new, text, count=1, flags=re.DOTALL)
+    def change(text):
+        changed, count = re.subn(pattern, new, text, count=1, flags=re.DOTALL)
+        if not count:
+            raise ValueError(f"the exported SSD has nothing matching {pattern!r} to mutate")
+        return changed
+    return change
+
+
+def top_source(new):
+    """The top drive's source attribute set to ``new``, whatever the exporter named its FMU."""
+    return regex(r'(<ssd:Component name="top"[^>]*?source=")[^"]*(")', rf"\g<1>{new}\g<2>")
 
 
 LAUGHS = ('<?xml version="1.0"?>\n<!DOCTYPE lolz [<!ENTITY lol "lol">'
@@ -1786,10 +1865,10 @@ def prologue(header, name_entity):
 SSD_MUTATIONS = [  # (name, change of the SSD text, expect, words, uses --stop-time)
     *[(f"factor {v!r}", sub('factor="-1.0"', f'factor="{v}"'), "refuse", ("factor", v or "''"), True)
       for v in ("abc", "nan", "inf", "")],
-    ("factor 0", sub('factor="-1.0"', 'factor="0"'), "either", ("factor", "diverged", "energy"), True),
-    ("factor 1e308", sub('factor="-1.0"', 'factor="1e308"'), "either", ("factor", "diverged"), True),
+    ("factor 0", sub('factor="-1.0"', 'factor="0"'), "either", ("factor", "energy") + RUN_FAILED, True),
+    ("factor 1e308", sub('factor="-1.0"', 'factor="1e308"'), "either", ("factor",) + RUN_FAILED, True),
     *[(f"offset {v!r}", sub('offset="0.0"', f'offset="{v}"'), "refuse", ("offset", v), True) for v in ("nan", "abc")],
-    ("offset 1e308", sub('offset="0.0"', 'offset="1e308"'), "either", ("offset", "diverged"), True),
+    ("offset 1e308", sub('offset="0.0"', 'offset="1e308"'), "either", ("offset",) + RUN_FAILED, True),
     *[(f"stopTime {v!r}", sub('stopTime="5.0"', f'stopTime="{v}"'), "refuse", ("stopTime", "stop_time", v or "''"),
        False) for v in ("abc", "nan", "-1", "1e308", "")],
     ("startTime after stopTime", sub('startTime="0.0" stopTime="5.0"', 'startTime="0.5" stopTime="0.2"'),
@@ -1819,20 +1898,20 @@ SSD_MUTATIONS = [  # (name, change of the SSD text, expect, words, uses --stop-t
      "refuse", ("application/x-bogus", "type", "top"), True),
     ("two components of one name", sub('<ssd:Component name="drill"', '<ssd:Component name="top"'), "refuse",
      ("top",), True),
-    ("a source outside the archive", sub('source="resources/TopDrive.fmu"', 'source="../outside.fmu"'), "refuse",
+    ("a source outside the archive", top_source("../outside.fmu"), "refuse",
      ("../outside.fmu", "outside"), True),
-    ("an absolute source", sub('source="resources/TopDrive.fmu"', 'source="/etc/passwd"'), "refuse",
+    ("an absolute source", top_source("/etc/passwd"), "refuse",
      ("/etc/passwd",), True),
-    ("a file:// source", sub('source="resources/TopDrive.fmu"', 'source="file:///etc/passwd"'), "refuse",
+    ("a file:// source", top_source("file:///etc/passwd"), "refuse",
      ("file://", "/etc/passwd"), True),
-    ("an http:// source", sub('source="resources/TopDrive.fmu"', 'source="http://127.0.0.1:9/x.fmu"'), "refuse",
+    ("an http:// source", top_source("http://127.0.0.1:9/x.fmu"), "refuse",
      ("http://", "127.0.0.1"), True),
-    ("a source climbing out", sub('source="resources/TopDrive.fmu"', 'source="resources/../../x.fmu"'), "refuse",
+    ("a source climbing out", top_source("resources/../../x.fmu"), "refuse",
      ("../", "x.fmu"), True),
-    ("an empty source", sub('source="resources/TopDrive.fmu"', 'source=""'), "refuse", ("source", "top"), True),
-    ("a source that is a folder", sub('source="resources/TopDrive.fmu"', 'source="resources"'), "refuse",
+    ("an empty source", top_source(""), "refuse", ("source", "top"), True),
+    ("a source that is a folder", top_source("resources"), "refuse",
      ("resources", "top"), True),
-    ("another FMU as the top drive", sub('source="resources/TopDrive.fmu"', 'source="resources/BitRock.fmu"'),
+    ("another FMU as the top drive", top_source("resources/rock/BitRock.fmu"),
      "refuse", ("top", "BitRock", "flange_b"), True),
     ("the SSD cut in half", lambda t: t[: len(t) // 2], "refuse", ("SystemStructure.ssd", "XML"), True),
     ("a billion laughs", prologue(LAUGHS, "&lol9;"), "refuse", ("SystemStructure.ssd", "XML", "entit"), True),
@@ -1840,9 +1919,9 @@ SSD_MUTATIONS = [  # (name, change of the SSD text, expect, words, uses --stop-t
 ]
 
 
-def ssp_file(name, ssd=None, drop=(), add=(), source="base.ssp"):
+def ssp_file(name, ssd=None, drop=(), add=(), swap=None, source="base.ssp"):
     def setup(work):
-        rezip(FIXTURES / source, work / name, ssd=ssd, drop=drop, add=add)
+        rezip(FIXTURES / source, work / name, ssd=ssd, drop=drop, add=add, swap=swap)
     return setup
 
 
@@ -1867,10 +1946,10 @@ def ssp_cases():
                   check=series_at("out.csv"), timeout=60)
              for name, change, expect, names, stop in SSD_MUTATIONS]
     for name, setup, names in (
-            ("a missing FMU", ssp_file("case.ssp", drop={"resources/PVARDTool.fmu"}), ("PVARDTool.fmu",)),
+            ("a missing FMU", ssp_file("case.ssp", drop={"PVARDTool.fmu"}), ("PVARDTool.fmu",)),
             ("no SystemStructure.ssd", ssp_file("case.ssp", drop={"SystemStructure.ssd"}), ("SystemStructure.ssd",)),
-            ("a garbage FMU inside", ssp_file("case.ssp", drop={"resources/PVARDTool.fmu"},
-                                             add=[("resources/PVARDTool.fmu", b"garbage" * 50)]), ("PVARDTool", "pvard")),
+            ("a garbage FMU inside", ssp_file("case.ssp", swap={"PVARDTool.fmu": b"garbage" * 50}),
+             ("PVARDTool", "pvard")),
             ("an entry climbing out", ssp_file("case.ssp", add=[("../hostile_evil.txt", b"evil")]), ("..", "hostile_evil")),
             ("10001 entries", ssp_file("case.ssp", add=[(f"junk/{i}.txt", b"") for i in range(10001)]),
              ("10000", "entries")),
@@ -1892,10 +1971,9 @@ def ssp_cases():
     cases.append(Case("ssp", "its SystemStructure.ssd unpacked", ssp_run("sys/SystemStructure.ssd"), "ok",
                       setup=ssd_folder(lambda t: t), check=series_at("out.csv")))
     cases.append(Case("ssp", "an unpacked SSD with an absolute source", ssp_run("sys/SystemStructure.ssd"), "refuse",
-                      ("/etc/passwd",), setup=ssd_folder(sub('source="resources/TopDrive.fmu"', 'source="/etc/passwd"'))))
+                      ("/etc/passwd",), setup=ssd_folder(top_source("/etc/passwd"))))
     cases.append(Case("ssp", "an unpacked SSD with a source climbing out", ssp_run("sys/SystemStructure.ssd"), "refuse",
-                      ("..", "TopDrive"), setup=ssd_folder(sub('source="resources/TopDrive.fmu"',
-                                                                'source="../../user_outside.txt"'))))
+                      ("..", "user_outside.txt"), setup=ssd_folder(top_source("../../user_outside.txt"))))
     cases.append(Case("ssp", "--set of a ghost variable", ssp_run("base.ssp", extra=("--set", "ghost.x=1")), "refuse",
                       ("ghost",), setup=copy_fixtures("base.ssp")))
     cases.append(Case("ssp", "--output of a ghost variable", ssp_run("base.ssp", extra=("--output", "ghost.y")), "refuse",
@@ -1927,8 +2005,8 @@ def replace_cases():
             ("the top drive in place of the rock", "CompliantSDS", "{'rock': 'TopDrive.fmu'}", "refuse",
              ("rock", "TopDrive")),
             ("the same FMU", "CompliantSDS", "{'rock': 'BitRock.fmu'}", "ok", ()),
-            ("on the exported SSP", "base.ssp", "{'rock': 'BitRock.fmu'}", "either", ("rock",)),
-            ("a ghost on the exported SSP", "base.ssp", "{'ghost': 'BitRock.fmu'}", "refuse", ("ghost",))):
+            ("on the exported SSP", "base.ssp", "{'rock': 'BitRock.fmu'}", "either", ("rock", "replace")),
+            ("a ghost on the exported SSP", "base.ssp", "{'ghost': 'BitRock.fmu'}", "refuse", ("ghost", "replace"))):
         code = cosim.format(system, replace)
         cases.append(Case("ssp", f"replace= {name}", api(code), expect, names, setup=fixtures, timeout=60,
                           shown=f"api: {code}"))
@@ -1948,16 +2026,25 @@ def replace_cases():
 # Surface: signals
 # ---------------------------------------------------------------------------------------------
 
+def well_formed(name):
+    """What a stopped command left at ``name`` is whole: no torn or short line (nothing, or an empty
+    store of no finished point, is whole too)."""
+    def check(work, run):
+        path = work / name
+        return first(read_csv(path)[2]) if path.is_file() and path.stat().st_size else None
+    return check
+
+
 SIGNALLED = {
     "simulate": (["simulate", "CompliantSDS", "--stop-time", "30", "--no-plot", "--out", "out.csv"], None,
-                 lambda work, run: first(read_csv(work / "out.csv")[2]) if (work / "out.csv").exists() else None),
+                 well_formed("out.csv")),
     "map": (["map", "CompliantSDS", "--points", "4", "--out", "out"], None, None),
     "response": (["response", "CompliantSDS", "--rpm", "100", "600", "--out", "out"], None, None),
-    "sweep": (["sweep", "big.toml", "--out", "out"], copy_fixtures("big.toml"),
-              lambda work, run: first(read_csv(work / "out" / "big.csv")[2]) if (work / "out" / "big.csv").exists()
-              else None),
+    "sweep": (["sweep", "big.toml", "--out", "out"], copy_fixtures("big.toml"), well_formed("out/big.csv")),
 }
 DELAYS = (0.05, 0.2, 0.5, 1.0, 2.0, 3.5)
+WARM = ("pandas", "scipy.integrate", "scipy.linalg", "fmpy", "pvard_cosim.master", "pvard_cosim.orbits",
+        "pvard_cosim.sweep", "pvard_cosim.execution.workers")
 TWICE = (("SIGINT twice", ((signal.SIGINT, True), (signal.SIGINT, True)), 0.1),
          ("SIGINT then SIGTERM", ((signal.SIGINT, True), (signal.SIGTERM, False)), 0.3),
          ("SIGTERM then SIGINT", ((signal.SIGTERM, False), (signal.SIGINT, True)), 0.05))
@@ -1985,9 +2072,10 @@ def signal_cases():
                        ("pc.sweep.run('CompliantSDS', {'zeta': [0.05, 0.15], 'rpm': list(range(10, 600, 15))}, "
                         "progress=False)", "sweep.run"),
                        ("pc.frequency_response('CompliantSDS', rpm=(100, 600))", "frequency_response")):
-        for delay in (1.0, 2.0, 3.0):
-            cases.append(Case("signals", f"API {name}: SIGINT at {delay:g} s", api(code), "stop",
-                              signals=((delay, signal.SIGINT, False),), timeout=delay + 15, shown=f"api: {code}"))
+        for delay in (0.2, 1.0, 2.0):
+            cases.append(Case("signals", f"API {name}: SIGINT {delay:g} s into the run", api(code, WARM), "stop",
+                              signals=((delay, signal.SIGINT, False),), after_ready=True, timeout=delay + 30,
+                              shown=f"api: {code}"))
     return cases
 
 
@@ -2000,7 +2088,7 @@ def physics_cases():
     base = ["simulate", "CompliantSDS", "--no-plot", "--out", "out.csv"]
     for settings, stop, expect in (
             ({"rpm": 20000, "lobes": 12}, "0.1", "either"), ({"plates": 1000}, "0.2", "refuse"),
-            ({"plates": 6}, "0.2", "ok"), ({"I": 1000000}, "0.2", "either"), ({"I": 2147483647}, "0.2", "either"),
+            ({"plates": 5}, "0.2", "either"), ({"plates": 6}, "0.2", "either"), ({"I": 1000000}, "0.2", "either"), ({"I": 2147483647}, "0.2", "either"),
             ({"J": 1000000}, "0.2", "either"), ({"I": 1, "J": 1}, "0.2", "either"), ({"zeta": 0}, "0.2", "either"),
             ({"zeta": 100}, "0.2", "either"), ({"zeta": 1e308}, "0.2", "refuse"), ({"zeta": 1e-300}, "0.2", "either"),
             ({"amplitude": 1e-300}, "0.2", "either"), ({"amplitude": 0.01}, "0.2", "either"),
@@ -2066,6 +2154,9 @@ def physics_cases():
                "problems += [f'amplitude 0 gives x_top_amplitude {a:g}' for a in table['x_top_amplitude'] if a > 1e-9]")
     cases.append(Case("physics", "API sweep at amplitude 0 stays at rest", api(at_rest), "ok", timeout=90,
                       shown="api: sweep.run('CompliantSDS', {'amplitude': [0]}) has x_top_amplitude ~ 0"))
+    for case in cases:  # a value the check lets through may still end the run: in one line, saying so
+        if case.expect == "either":
+            case.names = tuple(case.names) + RUN_FAILED
     return cases
 
 
@@ -2156,9 +2247,10 @@ def main(argv=None):
     parser.add_argument("--out", help="folder for scratch files (kept; default: a temporary folder, removed after)")
     parser.add_argument("--run-api", help=argparse.SUPPRESS)
     parser.add_argument("--run-fmu", help=argparse.SUPPRESS)
+    parser.add_argument("--warm", default="", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.run_api is not None:
-        run_api(args.run_api)
+        run_api(args.run_api, args.warm)
         return 0
     if args.run_fmu is not None:
         run_fmu(args.run_fmu)

@@ -22,16 +22,27 @@ from .store import FLAGS, key
 MAX_TIME = 40.0
 STATIC_TIME = 1.0  # s: an unexcited point stays at its static equilibrium; this long shows it
 CHECK_EVERY = 0.1  # s of simulated time between two checks of the settle rule, at most (whole revolutions)
+# A co-simulated row whose bit force, or stack compression, comes within MARGIN of its swing of
+# the threshold a flag decides by (the bit leaves the rock, the stack lifts off, goes flat) is
+# run again at a REFINE-th of the step, and that run is the row: at the default 1 ms step the
+# co-simulation's extremes are within 0.54 % of the bit force's swing of the reference's where
+# the stack lands every revolution (CompliantLDS at 604 rpm: 58 N of 10.8 kN, the bit's contact
+# called on the wrong side of zero), at 0.2 ms within 0.07 % (tools/extremes_error.py).
+MARGIN = 0.01
+REFINE = 5
 
 
-def simulate_point(system, point, master=MASTER, step=None, engine="cosimulation", start="periodic", replace=None):
+def simulate_point(system, point, master=MASTER, step=None, engine="cosimulation", start="periodic", replace=None,
+                   refine=True):
     """One point run until periodic steady state (or ``MAX_TIME``, or until it cannot settle by
     then: :func:`~pvard_cosim.analysis.steady_state.stalled`): its metrics and grid values.
     Excited, it starts on the linearised periodic response (``start="periodic"``) and is sampled
     at a whole number (>= ``SAMPLES``) of points per revolution, no coarser than ``step``. A run
     that fails (the co-simulation diverged, an FMU refused a step) gives a row with the message in
     ``error`` and NaN metrics; a run whose result fails a physical check keeps its metrics, says
-    why in ``error`` and is not ``converged``: the rest of the sweep goes on either way."""
+    why in ``error`` and is not ``converged``: the rest of the sweep goes on either way. A
+    co-simulated row whose flags are decided within MARGIN of their threshold is run again at a
+    REFINE-th of the step (``refine``)."""
     from ..master import algorithms
 
     parameters = {**DEFAULTS[system], **point}
@@ -71,7 +82,20 @@ def simulate_point(system, point, master=MASTER, step=None, engine="cosimulation
     problem = metrics.pop("problem")
     metrics["converged"] = metrics["converged"] and not problem
     metrics.update(disc_duty(system, parameters, metrics))
+    if refine and engine == "cosimulation" and not problem and near_a_threshold(metrics, strokes_of(system, parameters)[0]):
+        return simulate_point(system, point, master, step / REFINE, engine, start, replace, refine=False)
     return {**point, **metrics, **_cost(frame), "error": problem, "point_key": key(point)}
+
+
+def near_a_threshold(metrics, flat_at):
+    """Whether the bit force's least value, or the stack's least or greatest compression, lies
+    within MARGIN of its swing of zero (the bit leaves the rock, the stack lifts off) or of
+    ``flat_at`` (the stack goes flat)."""
+    force = metrics["F_bit_max"] - metrics["F_bit_min"]
+    low, high = metrics["delta_stack_min"], metrics["delta_stack_max"]
+    stack = high - low
+    return bool(abs(metrics["F_bit_min"]) < MARGIN * force
+                or (math.isfinite(stack) and (abs(low) < MARGIN * stack or abs(high - flat_at) < MARGIN * stack)))
 
 
 def failed_row(point, why):

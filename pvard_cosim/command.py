@@ -3,6 +3,7 @@ or a SIGTERM while the package loads (numpy, fmpy: a large part of a short run's
 command as one during a run does: one line, exit code 130 (143 for SIGTERM), no traceback; and
 one after the verb finished says so instead of cutting the interpreter's exit short."""
 
+import os
 import signal
 import sys
 
@@ -18,7 +19,11 @@ def main(argv=None):
         from .cli import main as run, stop_code
     except KeyboardInterrupt as stopped:
         print(f"pvard-cosim: {stopped or 'interrupted'} while starting; nothing was run", file=sys.stderr)
-        return 143 if str(stopped) == "terminated" else 130
+        sys.stderr.flush()
+        # a KeyboardInterrupt that passed through a module's import by PyRun_* leaves CPython's
+        # "unhandled" flag set, caught or not, and the interpreter then exits by SIGINT (rc -2,
+        # once in 30 starts): nothing ran, nothing is left to close
+        os._exit(143 if str(stopped) == "terminated" else 130)
     try:
         return run(argv, last=True)
     except KeyboardInterrupt:  # in the instant between the verb's end and its handlers' removal

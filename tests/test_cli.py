@@ -205,7 +205,7 @@ def test_sigterm_stops_a_long_run_keeps_its_rows_and_says_so_with_exit_143(tmp_p
 
 def test_sigterm_while_the_command_starts_is_one_line_and_exit_143(tmp_path):
     run = started(tmp_path, "simulate", "CompliantSDS", "--stop-time", "30", "--out", str(tmp_path / "r.csv"))
-    time.sleep(0.1)  # the package loads
+    time.sleep(0.3)  # the package loads (the interpreter itself, before any of our code, is the first 20-50 ms)
     os.killpg(run.pid, signal.SIGTERM)
     _, err = run.communicate(timeout=60)
     assert run.returncode == 143 and "Traceback" not in err and err.count("\n") == 1, err

@@ -29,6 +29,10 @@ A case is a DEFECT when
     that creates energy, a top mass swinging over a metre, a stack squeezed or stretched past
     any tool;
   * a bad input is accepted (a case that must be refused runs), or a valid one is refused.
+A signal sent sooner than EARLY after the start reaches CPython's own start-up (site, .pth files)
+before any code of the package runs: killed by it, or CPython's "init_import_site" error, is not
+counted. A command's run that fails (diverged, an FMU refused a step) is a refusal in one line
+with the master's or the FMU's own message, as docs/errors.md says.
 An FMU case is a DEFECT when its process crashes, a bad call returns fmi2OK (or is refused
 without a log message), a valid call is refused, or a call returns fmi2OK with a value that is
 not finite.

@@ -29,9 +29,9 @@ def cosimulate(system, *, master=DEFAULT, step=None, stop_time=None, parameters=
     (``x_top``, ``delta_stack``, ``F_bit``, ...: the names and meaning of the system FMU), the
     least and greatest stack compression and bit force since the previous row
     (``delta_stack_low``/``_high``, ``F_bit_low``/``_high``: the FMUs' own, at every integrator
-    step with its kinks located, which a sample misses at a landing) and, cumulative from t = 0 [J], ``energy_residual`` (the coupling's energy residual: zero for a
-    perfect exchange), ``energy_exchanged`` (what the couplings carried) and ``energy_source``
-    (what the rock put in). The default master and step
+    step with its kinks located, which a sample misses at a landing) and, cumulative from
+    t = 0 [J], ``energy_residual`` (the coupling's energy residual: zero for a perfect exchange),
+    ``energy_exchanged`` (what the couplings carried) and ``energy_source`` (what the rock put in). The default master and step
     meet the validation targets (validation.md). The run is kept as ``result.attrs["master"]``
     (counters: steps, rejected, passes, jacobians, do_steps per FMU, wall_time). With
     ``until(columns) -> bool``, checked every ``every`` seconds of simulated time on the run so
@@ -54,6 +54,8 @@ def cosimulate(system, *, master=DEFAULT, step=None, stop_time=None, parameters=
     has no parameter for are not set, and a warning says which."""
     kind = master_class(master)
     check_flag("as_frame", as_frame)
+    if on_rows is not None and not callable(on_rows):
+        raise ValueError(f"on_rows = {on_rows!r} must be a function (first, columns), or None")
     if is_ssp(system):
         if replace:
             raise ValueError("replace swaps a component of one of our systems; in an SSP, name your FMU in the file")

@@ -151,6 +151,8 @@ def check_grid(grid, limit, what="grid"):
         raise ValueError(f"{what} = {shown(grid)} must be a non-empty table of parameter -> list of values")
     lists = {}
     for name, values in grid.items():
+        if not isinstance(name, str):
+            raise ValueError(f"{what} key {shown(name)} must be a parameter's name (a string)")
         if isinstance(values, (str, bytes, Mapping)) or not isinstance(values, Iterable):
             raise ValueError(f"{what}[{name!r}] = {shown(values)} must be a non-empty list of values")
         listed = list(itertools.islice(values, limit + 1)) if not isinstance(values, Sized) or len(values) <= limit \

@@ -155,7 +155,10 @@ def run_case(case, steps=STEPS, masters=tuple(MASTERS), progress=print):
                 row["status"] = f"refused: {error}"
             progress(f"  {master:12s} H = {step:g} s: {row.get('amplitude_error', math.nan):.2e} ({verdict(row)[:60]})")
             rows.append(row)
-    table = pd.DataFrame(rows)
+    # every column, also where no run got far enough to fill one (every step refused)
+    table = pd.DataFrame(rows).reindex(columns=["case", "system", "master", "step", "status", "amplitude_error",
+                                                *[f"{o}_{e}" for o in OUTPUTS for e in ("max", "rms")], "steps",
+                                                "rejected", "energy_error", "wall_time", "do_steps"])
     table["order"] = _orders(table)
     return table
 

@@ -353,7 +353,7 @@ def test_an_ssp_that_unpacks_to_more_than_allowed_is_refused_before_unpacking(py
     padding = [(f"padding{k}.bin", b"\0" * 2 * 2**20) for k in (1, 2)]  # 2 x 2 MiB of zeros: 4 kB zipped
     path = archive(tmp_path, ssd, {"Gain.fmu": python_fmus["Gain"]}, extra=padding)
     monkeypatch.setenv("PVARD_MAX_UNPACKED", str(2**20))  # 1 MiB, for the test: the default is 512 MiB
-    with pytest.raises(SSPError, match=r"entry 'padding1.bin' unpacks to 2 MiB, more than the 1 MiB one entry may"):
+    with pytest.raises(SSPError, match=r"entry 'padding1.bin' unpacks to 2 MiB, more than the 1 MiB PVARD_MAX_UNPACKED allows"):
         cosimulate(path, master="jacobi")
     monkeypatch.setenv("PVARD_MAX_UNPACKED", str(3 * 2**20))  # each entry passes; together they do not
     with pytest.raises(SSPError, match=r"unpacks to [45] MiB, more than the 3 MiB allowed \(PVARD_MAX_UNPACKED"):

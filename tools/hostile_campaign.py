@@ -30,8 +30,8 @@ A case is a DEFECT when
     any tool;
   * a bad input is accepted (a case that must be refused runs), or a valid one is refused.
 A signal sent sooner than EARLY after the start reaches CPython's own start-up (site, .pth files)
-before any code of the package runs: killed by it, or CPython's "init_import_site" error, is not
-counted. A command's run that fails (diverged, an FMU refused a step) is a refusal in one line
+before any code of the package runs: killed by it, CPython's "init_import_site" error, or site's
+"Error processing line ... .pth" (the signal lost there) is not counted. A command's run that fails (diverged, an FMU refused a step) is a refusal in one line
 with the master's or the FMU's own message, as docs/errors.md says.
 An FMU case is a DEFECT when its process crashes, a bad call returns fmi2OK (or is refused
 without a log message), a valid call is refused, or a call returns fmi2OK with a value that is
@@ -579,13 +579,16 @@ def cli_expectation(case, run):
 
 
 EARLY = 0.1  # s: a signal this soon reaches the interpreter's own start-up (site, .pth), before any
-# code of the package can have run: killed by it, or CPython's "init_import_site" fatal error
+# code of the package can have run: killed by it, CPython's "init_import_site" fatal error, or site
+# reporting "Error processing line ... .pth" and going on (the editable install's finder, cut short)
 SAID_AFTER = ("after the command finished", "stopped as it finished")  # a later signal, said in a line
 
 
 def before_the_command(case, run):
     first_delay, first_signal, _ = case.signals[0]
-    return first_delay < EARLY and (run.code == -first_signal or (run.code == 1 and "init_import_site" in run.stderr))
+    in_site = re.search(r"Error processing line \d+ of \S+\.pth", run.stderr)
+    return first_delay < EARLY and (run.code == -first_signal or in_site
+                                    or (run.code == 1 and "init_import_site" in run.stderr))
 
 
 def signal_expectation(case, run):
@@ -1332,7 +1335,8 @@ def api_variants():
             ("stop_time '1'", "stop_time='1'", ("stop_time",)), ("stop_time True", "stop_time=True", ("stop_time",)),
             ("stop_time nan", "stop_time=nan", ("stop_time",)), ("stop_time -1", "stop_time=-1", ("stop_time",)),
             ("stop_time 10**400", "stop_time=10**400", ("stop_time",)), ("stop_time None and a huge step",
-                                                                        "stop_time=None, step=1e308", ("step",)),
+                                                                        "stop_time=None, step=1e308",
+                                                                        ("stop_time", "step")),
             ("until a string", "stop_time=0.2, until='x', every=0.1", ("until",)),
             ("step 0", "step=0", ("step",)), ("step '1e-3'", "step='1e-3'", ("step",)), ("step True", "step=True", ("step",)),
             ("step -0.0", "step=-0.0", ("step",)), ("tolerance nan", "tolerance=nan", ("tolerance",)),
@@ -1356,7 +1360,7 @@ def api_variants():
             ("output_interval 0", "output_interval=0", ("output_interval",)),
             ("output_interval nan", "output_interval=nan", ("output_interval",)),
             ("output_interval 1e-9", "output_interval=1e-9", ("output_interval", "rows")),
-            ("until without every", "until='x'", ("until",)), ("every 0", "until=lambda c: False, every=0", ("every",)),
+            ("until without every", "until='x'", ("until", "every")), ("every 0", "until=lambda c: False, every=0", ("every",)),
             ("every -1", "until=lambda c: False, every=-1", ("every",)),
             ("as_frame 'yes'", "as_frame='yes'", ("as_frame",)), ("as_frame 1", "as_frame=1", ("as_frame",)),
             ("output on a system", "output=['x']", ("output",)), ("replace a string", "replace='rock'", ("replace",)),
@@ -1371,10 +1375,12 @@ def api_variants():
     yield ("cosimulate of Bogus", "pc.cosimulate('Bogus', stop_time=0.2)", "refuse", ("Bogus",), None)
     yield ("cosimulate of a Path that is no SSP", "pc.cosimulate(__import__('pathlib').Path('user_dir'), stop_time=0.2)",
            "refuse", ("user_dir",), None)
-    yield ("cosimulate I 20.0", cosim.format("parameters={'I': 20.0}"), "either", ("I",), None)
-    yield ("cosimulate rpm Fraction", cosim.format("parameters={'rpm': fractions.Fraction(300)}"), "either", ("rpm",), None)
-    yield ("cosimulate rpm numpy int", cosim.format("parameters={'I': np.int64(20), 'rpm': np.float64(300)}"), "ok", (), None)
-    yield ("cosimulate as a structured array", cosim.format("as_frame=False"), "ok", (), None)
+    short = "pc.cosimulate('CompliantSDS', stop_time=0.2, {})"
+    yield ("cosimulate I 20.0", short.format("parameters={'I': 20.0}"), "either", ("I",), None)
+    yield ("cosimulate rpm Fraction", short.format("parameters={'rpm': fractions.Fraction(300)}"), "either", ("rpm",), None)
+    yield ("cosimulate rpm numpy int", short.format("parameters={'I': np.int64(20), 'rpm': np.float64(300)}"), "ok", (),
+           None)
+    yield ("cosimulate as a structured array", short.format("as_frame=False"), "ok", (), None)
     for name, argument, names in (("no stop_time", "", ("stop_time",)), ("stop_time nan", "stop_time=nan", ("stop_time",)),
                                   ("a parameter unknown", "stop_time=0.2, parameters={'bogus': 1}", ("bogus",)),
                                   ("output_interval -1", "stop_time=0.2, output_interval=-1", ("output_interval",)),
@@ -1642,16 +1648,10 @@ def tampered_store(tamper, fixture="stores"):
         shutil.copy(FIXTURES / "store.toml", work)
         shutil.copytree(FIXTURES / fixture / "out", work / "out")
         tamper(work / "out" / "store.csv")
-        if (work / "out" / "store.csv").is_file():
-            shutil.copy(work / "out" / "store.csv", work / "store_before.csv")
     return setup
 
 
-def unchanged_store(work, run):
-    before, after = work / "store_before.csv", work / "out" / "store.csv"
-    if before.exists() and after.read_bytes() != before.read_bytes():
-        return "the refused store was changed"
-    return None
+KEEP = ("out/store.csv",)  # a refused store is left as it was
 
 
 API_RESUME = ("pc.sweep.run('CompliantSDS', {'rpm': [100, 150, 200]}, store='out/store.csv', progress=False)")
@@ -1701,13 +1701,12 @@ def store_cases():
                           check=store_complete("out/store.csv", STORE_SPEEDS), timeout=90))
     for name, tamper in {**MADE_BY_TAMPERS, **REFUSED_STORES}.items():
         cases.append(Case("stores", f"resume with {name}", resume, "refuse",
-                          ("made_by", "store.csv", "store"), setup=tampered_store(tamper),
-                          check=unchanged_store, timeout=60))
+                          ("made_by", "store.csv", "store"), setup=tampered_store(tamper), unchanged=KEEP, timeout=60))
     for name in ("made_by garbage", "made_by 100000 lists deep", "made_by not UTF-8", "made_by a folder"):
         cases.append(Case("stores", f"the message names the file: {name}", resume, "refuse",
                           ("store.csv.made_by.json",), setup=tampered_store(MADE_BY_TAMPERS[name]), timeout=60))
     cases.append(Case("stores", "resume a store of another base", resume, "refuse", ("zeta",),
-                      setup=tampered_store(lambda path: None, fixture="zeta"), check=unchanged_store, timeout=60))
+                      setup=tampered_store(lambda path: None, fixture="zeta"), unchanged=KEEP, timeout=60))
     for name in ("a torn last line", "a 1e300 amplitude", "F_bit_min above F_bit_max", "converged with an error",
                  "a negative dissipated energy", "a NUL byte", "a renamed header", "the aside name taken by a folder",
                  "a byte-order mark"):
@@ -1717,7 +1716,7 @@ def store_cases():
                           timeout=90, shown=f"api: {API_RESUME}"))
     for name in ("made_by garbage", "made_by 100000 lists deep", "made_by of another system"):
         cases.append(Case("stores", f"API resume with {name}", api(API_RESUME), "refuse", ("made_by", "store"),
-                          setup=tampered_store(MADE_BY_TAMPERS[name]), check=unchanged_store, timeout=60,
+                          setup=tampered_store(MADE_BY_TAMPERS[name]), unchanged=KEEP, timeout=60,
                           shown=f"api: {API_RESUME}"))
     for name, tamper in PARQUET_TAMPERS.items():
         expect = "refuse" if "made_by" in name else "ok"
@@ -2197,6 +2196,9 @@ def print_table(results, wall):
         print(f"{surface:<11} {len(rows):>6} {len(rows) - defects:>6} {defects:>7}")
         totals = [totals[0] + len(rows), totals[1] + len(rows) - defects, totals[2] + defects]
     print(f"{'total':<11} {totals[0]:>6} {totals[1]:>6} {totals[2]:>7}   ({wall:.0f} s)")
+    early = sum(1 for case, run, _ in results if case.signals and run.signalled and before_the_command(case, run))
+    if early:
+        print(f"({early} signal case(s) OK because the signal met CPython's start-up, before the package's code)")
     defects = [r for r in results if r[2]]
     if defects:
         print("\nDEFECTS")

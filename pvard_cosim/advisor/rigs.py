@@ -68,6 +68,9 @@ class Rig:
     def targets(self, rpm=None, speeds=None):
         """What to advise at: the rig's own speeds, or the ``speeds`` / ``rpm`` range asked for,
         with a :class:`RigWarning` (one line) where the rig cannot run them."""
+        if speeds is not None and rpm is not None:
+            raise ValueError(f"rpm = {rpm!r} and speeds = {speeds!r}: advise at the rig's speeds or over a range, "
+                             "not both")
         if speeds is not None:
             targets = Targets(self, speeds=check_speeds(speeds))
             off = [v for v in targets.speeds if not self.runs(v)]

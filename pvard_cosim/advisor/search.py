@@ -18,6 +18,7 @@ import heapq
 import itertools
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +27,7 @@ import pandas as pd
 from .. import sweep
 from ..execution.workers import Workers
 from ..errors import Interrupted
-from ..parameters import check_points, check_values, plain, shown
+from ..parameters import check_flag, check_points, check_values, plain, shown
 from ..support.progress import bar, say
 from .index import DEFINITION, index_of
 from .plan import REACH, feasible, mode_of, plan, ranges_of, unique, with_parts
@@ -64,6 +65,10 @@ def advise(system, *, rpm=None, speeds=None, hours=100.0, amplitude=0.5e-3, sett
     rig speed), the counts, ``definition``, ``box``."""
     rig = rig_of(system)
     targets = rig.targets(rpm, speeds)
+    check_flag("robust", robust)
+    check_flag("neighbours", neighbours)
+    if store is not None and not isinstance(store, (str, os.PathLike)):
+        raise ValueError(f"store = {shown(store)} must be the path of a folder")
     if isinstance(hours, bool) or not (isinstance(hours, (int, float)) and math.isfinite(hours) and hours > 0):
         raise ValueError(f"hours = {shown(hours)} must be a finite number of hours > 0")
     box = check_box(rpm_tolerance, zeta_tolerance, amplitude_tolerance, mu_range)

@@ -148,7 +148,8 @@ def window_metrics(frame, window, rpm, amplitude, flat_at, travel):
         "x_top_amplitude": float(max(np.ptp(x[r]) for r in window) / 2),
         "delta_stack_min": stack_min, "delta_stack_max": stack_max,
         "F_bit_min": force_min, "F_bit_mean": time_mean(force[steady], time[steady]), "F_bit_max": force_max,
-        "stroke_used": stack_max / travel, "flat": bool(stack_max >= flat_at), "lift_off": bool(stack_min <= 0.0),
+        # a stack never compressed over the window (no weight on it: the LDS at wob = 0) used none of it
+        "stroke_used": max(stack_max, 0.0) / travel, "flat": bool(stack_max >= flat_at), "lift_off": bool(stack_min <= 0.0),
     }
     metrics["energy_dissipated_per_cycle"], metrics["energy_error"] = _energies(frame, window, rpm, amplitude)
     return metrics

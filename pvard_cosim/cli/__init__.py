@@ -5,6 +5,7 @@ Ctrl-C or SIGTERM that keeps what was done (exit 130 or 143)."""
 
 import signal
 import sys
+import time
 import warnings
 
 from ..errors import PvardError
@@ -13,12 +14,14 @@ from .parser import build_parser
 
 
 def _stopped(number, frame):
-    """The first Ctrl-C or SIGTERM (a scheduler's or a user's kill) stops the verb: what it has
-    computed is then written and its folders removed, and a second one, which would cut that
-    short (a CSV of a header and no rows), is ignored until the command ends (kill -9 still works)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    STOPPED.append(number)
+    """A Ctrl-C or SIGTERM (a scheduler's or a user's kill) stops the verb: what it has computed
+    is then written and its folders removed. Another within GRACE seconds, which would cut that
+    short, is ignored; a later one stops it again (the first may have been lost: raised inside a
+    library's import, whose callback ignores what it raises)."""
+    now = time.monotonic()
+    if STOPPED and now - STOPPED[-1][1] < GRACE:
+        return
+    STOPPED.append((number, now))
     raise KeyboardInterrupt("terminated" if number == signal.SIGTERM else "interrupted")
 
 
@@ -28,7 +31,8 @@ def _finished(number, frame):
           file=sys.stderr)
 
 
-STOPPED = []  # the signal that stopped the verb
+STOPPED = []  # (signal, when) of each that stopped the verb
+GRACE = 5.0   # s after a signal in which another one is ignored
 
 
 def main(argv=None, last=False):
@@ -68,20 +72,25 @@ def _main(argv):
         from .verbs import VERBS
 
         VERBS[args.verb](args)
-    except (PvardError, ValueError, RuntimeError, OSError) as error:
+    except KeyboardInterrupt as stopped:
+        by = "SIGTERM: " if STOPPED and STOPPED[0][0] == signal.SIGTERM else ""
+        print(f"pvard-cosim {args.verb}: {by}{str(stopped) or 'interrupted'}", file=sys.stderr)
+        return stop_code()
+    except Exception as error:
+        if STOPPED:  # the signal raised inside a library, which turned it into an error of its own
+            print(f"pvard-cosim {args.verb}: {signal.Signals(STOPPED[0][0]).name}: stopped", file=sys.stderr)
+            return stop_code()
+        if not isinstance(error, (PvardError, ValueError, RuntimeError, OSError)):
+            raise
         print(f"pvard-cosim {args.verb}: error: {error}", file=sys.stderr)
         unmake()
         return 2
-    except KeyboardInterrupt as stopped:
-        by = "SIGTERM: " if STOPPED == [signal.SIGTERM] else ""
-        print(f"pvard-cosim {args.verb}: {by}{str(stopped) or 'interrupted'}", file=sys.stderr)
-        return stop_code()
     return 0
 
 
 def stop_code():
     """The exit code of a command a signal stopped: 128 + its number (130 for Ctrl-C)."""
-    return 128 + (STOPPED[0] if STOPPED else signal.SIGINT)
+    return 128 + (STOPPED[0][0] if STOPPED else signal.SIGINT)
 
 
 if __name__ == "__main__":

@@ -91,6 +91,7 @@ def simulate_system_fmu(system, *, stop_time, parameters=None, output_interval=N
     :func:`cosimulate` (its RODAS4 integrates across the steps): the physical floor of the
     co-simulation, same frame and checks. ``parameters``: the system FMU's names. The default
     interval is 1 ms, finer where the rock's excitation needs it (as :func:`cosimulate`'s step)."""
+    check_flag("as_frame", as_frame)
     stop_time, output_interval, _ = check_run(stop_time, output_interval)
     values = check(system, parameters)
     output_interval = step_for(period({**system_defaults(system), **values}), output_interval, 1e-3,
@@ -105,6 +106,8 @@ def simulate_system_fmu(system, *, stop_time, parameters=None, output_interval=N
 def _run(kind, the_plan, step, tolerance, extrapolation, output_interval, stop_time, until, every, name, as_frame,
          on_rows, notes=()):
     if until is not None:
+        if not callable(until):
+            raise ValueError(f"until = {until!r} must be a function of the run's columns, or None")
         check_time("every", every)
     runner = kind(the_plan, step, tolerance, extrapolation, output_interval)
     columns_of = _columns(the_plan, runner)

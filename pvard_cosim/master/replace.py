@@ -68,9 +68,11 @@ def replaced(the_plan, replace):
 def _given(child, given):
     if isinstance(given, (str, Path)):
         return Path(given), {}
-    if isinstance(given, tuple) and len(given) == 2 and isinstance(given[0], (str, Path)) and isinstance(given[1], dict):
+    if isinstance(given, tuple) and len(given) == 2 and isinstance(given[0], (str, Path)) and isinstance(given[1], dict) \
+            and all(isinstance(n, str) for pair in given[1].items() for n in pair):
         return Path(given[0]), dict(given[1])
-    raise ValueError(f"replace[{child!r}] = {given!r} must be an FMU path or (path, {{our variable: yours}})")
+    raise ValueError(f"replace[{child!r}] = {given!r} must be an FMU path or (path, {{our variable: yours}}), "
+                     "names as strings")
 
 
 def _interface(child, path):

@@ -21,11 +21,15 @@ def check_positive(name, value):
     return check_range(name, value, 0.0, low_open=True)
 
 
+# The largest count a model takes: an FMU's Integer (fmi2Integer, 32 bits).
+MAX_COUNT = 2**31 - 1
+
+
 def check_count(name, value, low=1):
-    """Stacking counts and plate numbers: whole numbers not below ``low``."""
+    """Stacking counts and plate numbers: whole numbers from ``low`` to MAX_COUNT."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
-            or value != int(value) or value < low:
-        raise ValueError(f"{name} = {value!r} must be a whole number >= {low}")
+            or value != int(value) or not low <= value <= MAX_COUNT:
+        raise ValueError(f"{name} = {value!r} must be a whole number from {low} to {MAX_COUNT}")
     return int(value)
 
 

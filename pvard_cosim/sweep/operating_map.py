@@ -3,13 +3,15 @@ force goes negative, over a grid of two parameters. Against rpm each row of the 
 also gets a point at its natural frequency: at zeta / 3 the resonance is a few rpm wide and falls
 between grid points."""
 
+import math
+
 import numpy as np
 import pandas as pd
 
 from ..master.algorithms import DEFAULT as MASTER
 from ..modes import modes
 from ..lumped import DEFAULTS
-from ..parameters import check_value, number_pair, shown
+from ..parameters import check_value, check_whole, number_pair, shown
 
 # What happens at a map's point, worst first. The SDS tool's travel is its stack's stroke: beyond
 # it the stack is flat; the LDS tool's 32 mm is shorter than a stack of spring #1 (33 mm), which
@@ -44,7 +46,7 @@ def operating_map(system, x="rpm", y="amplitude", x_range=(50.0, 600.0), y_range
                   follow=True):
     """The sweep table of the map (:func:`pvard_cosim.sweep.run_points`); ``attrs["ridge"]``:
     (natural frequency, y) per row against rpm, for the figure."""
-    from .grid import points_of
+    from .grid import MAX_POINTS, points_of
     from .runner import run_points
 
     if x == y:
@@ -63,6 +65,10 @@ def operating_map(system, x="rpm", y="amplitude", x_range=(50.0, 600.0), y_range
             except ValueError as error:
                 raise ValueError(f"{axis}_range = ({low:g}, {high:g}): {error}") from None
     x_range, y_range = ranges["x"], ranges["y"]
+    points = check_whole("points", points, low=2)  # a range's two ends at least
+    if points**2 > MAX_POINTS:
+        raise ValueError(f"points = {points} makes a map of {points**2:.3g} points; at most {MAX_POINTS:g} "
+                         f"(points <= {math.isqrt(MAX_POINTS)})")
     grid = {x: np.linspace(*x_range, points).tolist(), y: np.linspace(*y_range, points).tolist()}
     base = dict(base or {})
     todo = points_of(system, grid, base)

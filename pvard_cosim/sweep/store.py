@@ -86,7 +86,7 @@ class Store:
         if record.exists():
             try:
                 stored = json.loads(record.read_text(encoding="utf-8"))
-            except (OSError, ValueError) as error:  # garbage, not UTF-8, a folder in its place
+            except (OSError, ValueError, RecursionError) as error:  # garbage, not UTF-8, a folder, 10^5 [[[ deep
                 raise ValueError(f"{record}: cannot be read as the record of what made the store's rows "
                                  f"({getattr(error, 'strerror', None) or error}); move it and the store aside") from None
             if not isinstance(stored, dict):
@@ -188,6 +188,9 @@ class Store:
         problem = _header_problem(header)
         if problem:
             aside = self.path.with_suffix(".csv.unreadable")
+            if aside.exists() and not aside.is_file():  # not ours to replace (a folder of that name)
+                raise ValueError(f"store {self.path}: {problem}; it would be moved aside to {aside.name}, which is "
+                                 "not a file of ours: move that, or the store, aside")
             os.replace(self.path, aside)
             warnings.warn(f"store {self.path}: {problem}; moved to {aside.name}, every point is recomputed",
                           stacklevel=3)

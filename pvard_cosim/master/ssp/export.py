@@ -10,6 +10,7 @@ its defaults: so each component has its own copy of its FMU whose defaults are t
 reads at fmi2Instantiate), and every engine runs the export at its parameters."""
 
 import io
+import os
 import re
 import zipfile
 from dataclasses import replace
@@ -55,6 +56,8 @@ def export_ssp(system, path, parameters=None, stop_time=5.0, step=1e-4, signs="t
     force) with no transformation and no annotation, for importers that ignore both."""
     if signs not in SIGNS:
         raise ValueError(f"signs = {signs!r} is not one of {', '.join(SIGNS)}")
+    if not isinstance(path, (str, os.PathLike)):
+        raise ValueError(f"path = {path!r} must be the path of the .ssp to write")
     stop_time, _, step = check_run(stop_time, None, step)
     the_plan = plan(system, check(system, parameters))
     if signs == "outputs":

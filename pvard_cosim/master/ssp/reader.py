@@ -294,6 +294,8 @@ def _experiment(root, path):
                 "size") else None
         else:
             notes.append(f"annotation {annotation.get('type')!r} ignored")
+    if step is not None and not (math.isfinite(step) and step > 0):
+        raise SSPError(f"{path}: the step annotation's size = {step:g} must be a step > 0 s")
     stop_time = number(path, "DefaultExperiment", "stopTime", stop) if stop is not None else None
     if stop_time is not None and not (math.isfinite(stop_time) and stop_time > 0):
         raise SSPError(f"DefaultExperiment stopTime = {stop}: must be a time > 0 s")

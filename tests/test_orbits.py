@@ -155,3 +155,19 @@ def test_bad_input_to_the_response_is_refused_before_any_work(options, message):
 def test_the_orbit_budget_is_a_whole_number(max_points):
     with pytest.raises(ValueError, match=r"max_points = .* must be a whole number >= 1"):
         frequency_response("CompliantSDS", max_points=max_points)
+
+
+def test_a_ctrl_c_stops_a_response_with_an_interrupted_as_every_long_run(monkeypatch):
+    import os
+    import signal
+    import threading
+
+    from pvard_cosim.errors import Interrupted
+
+    timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(Interrupted, match=r"frequency_response interrupted after \d+ revolutions"):
+            frequency_response("CompliantSDS", rpm=(200.0, 400.0), parameters={"amplitude": 1.4e-3})
+    finally:
+        timer.cancel()

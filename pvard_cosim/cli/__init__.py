@@ -66,7 +66,7 @@ def _main(argv):
     except SystemExit as parsed:  # --help, or a bad argument (one line already printed)
         return parsed.code
     except KeyboardInterrupt as stopped:  # while the verbs' modules load
-        print(f"pvard-cosim: {stopped or 'interrupted'} while starting; nothing was run", file=sys.stderr)
+        print(f"pvard-cosim: {str(stopped) or 'interrupted'} while starting; nothing was run", file=sys.stderr)
         return stop_code()
     try:
         from .verbs import VERBS

@@ -17,6 +17,7 @@ import time as clock
 import numpy as np
 import pandas as pd
 
+from ..errors import Interrupted
 from ..parameters import check, check_flag, check_speed_range, check_whole
 from ..lumped import DEFAULTS
 from ..analysis.duty import disc_duty
@@ -62,12 +63,17 @@ def frequency_response(system, rpm=(200.0, 400.0), parameters=None, engine="fmu"
     values = check(system, given)
     pmap = period_map(system, values, engine)
     continuation = Continuation(pmap, low, high, max_points=max_points)
-    branches = [continuation.follow(continuation.start(first_orbit(pmap, system, values, low)))]
-    if not _reaches(branches, high):  # the branch from below turned back or stopped: follow one from above too
-        branches.append(continuation.follow(continuation.start(first_orbit(pmap, system, values, high), upward=False)))
-    response = Response(system, {**DEFAULTS[system], **values}, pmap, continuation, branches)
-    up, down = (response.path(upward=True), response.path(upward=False)) if paths else (None, None)
-    table = response.table()
+    try:
+        branches = [continuation.follow(continuation.start(first_orbit(pmap, system, values, low)))]
+        if not _reaches(branches, high):  # the branch from below turned back or stopped: follow one from above too
+            branches.append(continuation.follow(continuation.start(first_orbit(pmap, system, values, high),
+                                                                   upward=False)))
+        response = Response(system, {**DEFAULTS[system], **values}, pmap, continuation, branches)
+        up, down = (response.path(upward=True), response.path(upward=False)) if paths else (None, None)
+        table = response.table()
+    except KeyboardInterrupt:  # as every long run: what stops it is an Interrupted (nothing is kept here)
+        raise Interrupted(f"frequency_response interrupted after {pmap.evaluations} revolutions; nothing is kept "
+                          "(a response is whole or not at all)", None) from None
     ended = [b.ended for b in response.branches] + ([response.spent] if response.spent else [])
     table.attrs.update(system=system, engine=engine, parameters=values, rpm=(low, high), folds=response.bifurcations,
                        up=up, down=down, ended=ended, covered=response.covered(),

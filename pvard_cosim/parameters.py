@@ -20,6 +20,7 @@ from functools import lru_cache
 
 from .catalog import FMUS, description, model_variables, systems
 from .lumped import make, start_names
+from .physics.rig import MAX_RPM
 
 # What one run may record: rows x about ten columns x 8 bytes, ~1 GB. A longer run is refused
 # before it starts; a coarser output interval makes it fit.
@@ -168,7 +169,7 @@ def check_grid(grid, limit, what="grid"):
         lists[name] = listed
     count = math.prod(len(v) for v in lists.values())
     if count > limit:
-        raise ValueError(f"the {what} has {count:.3g} points; at most {limit:.0e}: split it")
+        raise ValueError(f"the {what} has {count:,} points; at most {limit:,}: split it")
     return lists
 
 
@@ -272,6 +273,6 @@ def number_pair(name, value, what):
 def check_speed_range(rpm):
     """(low, high) [rpm] of a speed range: two finite numbers, 0 < low < high."""
     low, high = number_pair("rpm", rpm, "a range (low, high) [rpm]")
-    if not (math.isfinite(low) and math.isfinite(high) and 0 < low < high):
-        raise ValueError(f"rpm = ({low:g}, {high:g}) must be a range 0 < low < high [rpm]")
+    if not (math.isfinite(low) and math.isfinite(high) and 0 < low < high <= MAX_RPM):
+        raise ValueError(f"rpm = ({low:g}, {high:g}) must be a range 0 < low < high <= {MAX_RPM:g} [rpm]")
     return low, high

@@ -143,6 +143,9 @@ def test_a_user_error_is_one_line_and_exit_code_2(tmp_path, capsys, argv, messag
     (["study", "--rpm-step", "-10"], r"argument --rpm-step: '-10' must be a whole number >= 1"),
     (["study", "--only", "figure33,figure99"], r"only = figure99: the stages are spring-curves, figure33, .*, advice"),
     (["study", "--only", ""], r"only = nothing: the stages are spring-curves"),
+    (["validate", "--case", "rigid", "--steps", "1e308"], r"--steps 1e\+308 s is not shorter than the 'rigid' case's run"),
+    (["map", "CompliantSDS", "--points", "99999999999999999999"], r"points = 99999999999999999999 makes a map of 1e\+40"),
+    (["spring-curve", "--spring", "9712K86", "-I", "99999999999999999999"], r"I\) = 99999999999999999999 must be a whole"),
 ], ids=lambda v: " ".join(v)[:40] if isinstance(v, list) else None)
 def test_a_bad_argument_is_one_line_and_exit_code_2(tmp_path, capsys, argv, message):
     out = tmp_path / "out"

@@ -141,6 +141,7 @@ def test_shooting_that_does_not_converge_says_so():
 @pytest.mark.parametrize("options, message", [
     (dict(rpm=(400.0, 200.0)), r"rpm = \(400, 200\) must be a range 0 < low < high"),
     (dict(rpm=(0.0, 200.0)), r"rpm = \(0, 200\) must be a range 0 < low < high"),
+    (dict(rpm=(19000.0, 30000.0)), r"rpm = \(19000, 30000\) must be a range 0 < low < high <= 20000"),
     (dict(rpm=300.0), r"rpm = 300.0 must be a range \(low, high\)"),
     (dict(parameters={"rpm": 300.0}), "rpm is the continuation's parameter"),
     (dict(engine="cvode"), r"engine = 'cvode' is not one of fmu, reference"),

@@ -378,6 +378,7 @@ def test_a_component_whose_fmu_lies_outside_the_ssps_folder_is_refused(python_fm
     (lambda ssd: ssd.replace('factor="2.0"', 'factor="abc"'),
      r"Gain1.y -> Add1.u1's LinearTransformation factor = 'abc' is not a number"),
     (lambda ssd: ssd.replace('startTime="0.0"', 'startTime="abc"'), r"DefaultExperiment startTime = 'abc' is not a number"),
+    (lambda ssd: ssd.replace('stopTime="0.2"', 'stopTime="nan"'), r"DefaultExperiment stopTime = 'nan' is not a finite number"),
     (lambda ssd: ssd.replace('stopTime="0.2"', 'stopTime="soon"'), r"DefaultExperiment stopTime = 'soon' is not a number"),
 ])
 def test_a_number_that_is_not_one_names_its_file_and_element(python_fmus, tmp_path, edit, message):

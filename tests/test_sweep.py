@@ -47,7 +47,7 @@ def test_a_bad_grid_value_is_refused_before_any_point_runs_or_the_store_is_made(
 def test_a_large_grid_is_checked_quickly_and_a_huge_one_refused():
     grid = {"rpm": np.linspace(1, 600, 1000).tolist(), "zeta": np.linspace(0.01, 1, 100).tolist()}
     assert len(sweep.points_of("CompliantSDS", grid)) == 100_000  # the physics once per setting of I, J, plates
-    with pytest.raises(ValueError, match=r"the grid has 2e\+06 points; at most 1e\+06"):
+    with pytest.raises(ValueError, match=r"the grid has 2,000,000 points; at most 1,000,000"):
         sweep.points_of("CompliantSDS", {"rpm": list(range(2000)), "zeta": list(range(1000))})
     assert "100000 points, 100000 to run, about" in sweep.estimate(100_000, 100_000, "cosimulation", None)
 

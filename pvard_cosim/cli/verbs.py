@@ -144,6 +144,11 @@ def cmd_validate(args):
         raise ValueError(f"--case {', '.join(unknown)}: the cases are {', '.join(c.name for c in validation.CASES)}")
     cases = [c for c in validation.CASES if not args.case or c.name in args.case]
     steps = [check_time("--steps", step) for step in args.steps] if args.steps else validation.STEPS
+    shortest = min(cases, key=lambda c: c.stop_time)
+    longer = [step for step in steps if step >= shortest.stop_time]
+    if longer:
+        raise ValueError(f"--steps {longer[0]:g} s is not shorter than the {shortest.name!r} case's run "
+                         f"({shortest.stop_time:g} s)")
     out = writable_folder(args.out)
     tables = [validation.run_case(case, steps) for case in cases]
     report = validation.report(tables, out)

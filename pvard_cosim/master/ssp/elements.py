@@ -1,6 +1,8 @@
 """The SSD's XML read by local name (SSP 1.0 and 2.0 differ only by namespace), and the error
 every refusal of a file raises."""
 
+import math
+
 from ...errors import PvardError
 
 
@@ -12,9 +14,12 @@ def number(path, where, name, text):
     """The attribute ``name`` of element ``where`` (its text ``text``) as a float, or an SSPError
     naming the file, the element and the attribute."""
     try:
-        return float(text)
+        value = float(text)
     except (TypeError, ValueError):
         raise SSPError(f"{path}: {where} {name} = {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise SSPError(f"{path}: {where} {name} = {text!r} is not a finite number")
+    return value
 
 
 def _local(tag):

@@ -126,13 +126,10 @@ def test_a_step_longer_than_the_run_is_refused():
         cosimulate("CompliantSDS", stop_time=3.0, step=10.0)
 
 
-def test_a_stack_longer_than_the_sds_string_is_said_to_be_no_tool(recwarn):
+def test_a_stack_longer_than_the_sds_string_is_refused_as_no_tool():
     # I = 1e6 discs compressed 597 m statically without a word
-    from pvard_cosim.errors import PvardWarning
-
-    with pytest.warns(PvardWarning, match=r"a stack of I = 1000000 x J = 1 discs is 2.36e\+03 m long, longer than the "
-                                          r"whole SDS drill string \(12 in, Table 2\)"):
+    with pytest.raises(ValueError, match=r"a stack of I = 1000000 x J = 1 discs is 2.36e\+03 m long, longer than the "
+                                         r"whole SDS drill string \(12 in, Table 2\)"):
         check("CompliantSDS", {"I": 1000000})
-    recwarn.clear()
     check("CompliantSDS", {"I": 20, "J": 2})  # the study's tool, J = 2: 70 mm
-    assert not [w for w in recwarn if issubclass(w.category, PvardWarning)]
+    check("CompliantSDS", {"I": 30, "J": 3})  # the advisor's largest: 139 mm

@@ -213,8 +213,14 @@ def row_problems(row):
     return problems
 
 
-def series_problems(columns):
-    """Why a time series ({name: list of floats}) cannot be a run's."""
+# A run past any tool comes back with a warning that says its results beyond are not physics
+# (travel.OutsideTravel, docs/errors.md): the data with that said is the package's answer.
+SAID_BEYOND = "the results beyond are not physics"
+
+
+def series_problems(columns, warned=""):
+    """Why a time series ({name: list of floats}) cannot be a run's; ``warned``: what the run
+    warned of."""
     problems = []
     for name, values in columns.items():
         bad = [v for v in values if not known(v) or math.isinf(v)]
@@ -222,15 +228,15 @@ def series_problems(columns):
             problems.append(f"{name}: {len(bad)} value(s) not finite (e.g. {bad[0]})")
     if problems:
         return problems
+    beyond = SAID_BEYOND in warned
     stack = columns.get("delta_stack")
-    if stack and (min(stack) < STACK_RANGE[0] or max(stack) > STACK_RANGE[1]):
+    if stack and (min(stack) < STACK_RANGE[0] or max(stack) > STACK_RANGE[1]) and not beyond:
         problems.append(f"delta_stack spans [{min(stack):.4g}, {max(stack):.4g}] m: past any tool")
     top = columns.get("x_top")
-    if top and max(map(abs, top)) > MAX_AMPLITUDE:
+    if top and max(map(abs, top)) > MAX_AMPLITUDE and not beyond:
         problems.append(f"x_top reaches {max(map(abs, top)):.4g} m")
-    stroke = columns.get("stroke_used")
-    if stroke and min(stroke) < 0:
-        problems.append(f"stroke_used = {min(stroke):g} is negative")
+    # (a run's stroke_used is the compression over the travel: negative while the stack is apart;
+    # a sweep row's is the largest compression, never negative: row_problems)
     return problems
 
 
@@ -251,10 +257,11 @@ def read_csv(path):
     return header, [dict(zip(header, r)) for r in body if len(r) == len(header)], problems
 
 
-def csv_series_problems(path):
+def csv_series_problems(path, warned=""):
     header, rows, problems = read_csv(path)
     columns = {name: [number(r[name]) for r in rows] for name in header}
-    return problems + series_problems({n: v for n, v in columns.items() if v and all(x is not None for x in v)})
+    return problems + series_problems({n: v for n, v in columns.items() if v and all(x is not None for x in v)},
+                                      warned)
 
 
 def csv_row_problems(path):
@@ -271,7 +278,7 @@ def first(problems):
 
 
 def series_at(name):
-    return lambda work, run: first(csv_series_problems(work / name))
+    return lambda work, run: first(csv_series_problems(work / name, run.stderr))
 
 
 def rows_at(name):
@@ -689,7 +696,7 @@ def result_summary(result):
     return f"{kind} {str(result)[:100]}"
 
 
-def result_problems(result):
+def result_problems(result, warned=""):
     """Why a returned result cannot be a run's (see row_problems, series_problems)."""
     if type(result).__module__.startswith("pandas") and hasattr(result, "columns"):
         columns = list(result.columns)
@@ -701,11 +708,11 @@ def result_problems(result):
         series = {c: [number(v) for v in result[c].tolist()] for c in columns}
         series = {c: v for c, v in series.items() if all(x is not None for x in v)}
         if "time" in columns:
-            return series_problems(series)[:5]
+            return series_problems(series, warned)[:5]
         return [f"{c}: a value that is not finite" for c, v in series.items()
                 if any(not known(x) or math.isinf(x) for x in v) and not may_be_infinite(c)][:5]
     if hasattr(result, "dtype") and getattr(result.dtype, "names", None):
-        return series_problems({n: [float(x) for x in result[n]] for n in result.dtype.names})[:5]
+        return series_problems({n: [float(x) for x in result[n]] for n in result.dtype.names}, warned)[:5]
     if isinstance(result, (str, os.PathLike)) and not Path(result).exists():
         return [f"returned the path {result}, which does not exist"]
     return []
@@ -737,7 +744,7 @@ def run_api(snippet, warm=""):
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a signal from here on meets the runner, not the package
         result = namespace.get("result")
         report = {"outcome": "returned", "summary": result_summary(result),
-                  "problems": result_problems(result) + list(namespace["problems"])}
+                  "problems": result_problems(result, " ".join(caught)) + list(namespace["problems"])}
     except BaseException as error:  # everything: what escapes is what is judged
         if not called:
             report = {"outcome": "stopped before the call" if isinstance(error, KeyboardInterrupt) else "prelude failed",

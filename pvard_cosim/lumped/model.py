@@ -10,7 +10,6 @@ deflection plus the difference of the positions at its ends. Only the constituti
 """
 
 import math
-import warnings
 from dataclasses import dataclass
 from typing import Callable
 
@@ -19,7 +18,6 @@ import numpy as np
 from ..physics import (SPRINGS, DrillString, SpringStack, formation_stiffness, friction_direction, lab_damping,
                        spring, weight_on_bit)
 from ..catalog import BySystem, bodies, top_level_defaults
-from ..errors import PvardWarning
 from ..physics import excitation
 from ..physics.checks import check_count, check_range
 from ..physics.rig import (FORMATION_DAMPING_RATIO, LDS_RUBBERS, LDS_STACK_SPACE, LDS_STROKE_LIMIT, LDS_TOP_MASS,
@@ -305,10 +303,9 @@ def _build(system, p):
         weight, disc = weight_on_bit(p["plates"]), spring("9712K86")
         length = stack_length(disc, check_count("I", p["I"]), check_count("J", p["J"]))
         if length > DrillString.sds().length:  # the SDS tool's own space is not given; its string is
-            warnings.warn(f"a stack of I = {p['I']:.0f} x J = {p['J']:.0f} discs is {length:.3g} m long, longer than the "
-                          f"whole SDS drill string ({DrillString.sds().length / INCH:g} in, Table 2): no SDS tool "
-                          "holds it (the study's has I = 20); the results are of a tool that cannot be built",
-                          PvardWarning, stacklevel=2)
+            raise ValueError(f"a stack of I = {p['I']:.0f} x J = {p['J']:.0f} discs is {length:.3g} m long, longer than "
+                             f"the whole SDS drill string ({DrillString.sds().length / INCH:g} in, Table 2): no SDS "
+                             "tool holds it (the study's has I = 20)")
         return Compliant(p, disc, weight, weight / G, SDS_RUBBERS)
     number = check_count("spring", p["spring"])
     if number > 4:

@@ -465,8 +465,11 @@ def execute(case, folder, work):
     env = {**os.environ, "PYTHONUNBUFFERED": "1", "MPLBACKEND": "Agg", "PYTHONDONTWRITEBYTECODE": "1", **case.env}
     start = time.monotonic()
     with open(out, "wb") as stdout, open(err, "wb") as stderr:
+        # Ctrl-C's default action whatever this campaign inherited: started in the background
+        # (nohup, a CI runner) it ignores SIGINT, and so would every command it starts
         process = subprocess.Popen(case.argv, cwd=work, stdout=stdout, stderr=stderr, stdin=subprocess.DEVNULL,
-                                   env=env, start_new_session=True)
+                                   env=env, start_new_session=True,
+                                   preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         sent = []
         sender = threading.Thread(target=send_signals, args=(process, case, start, sent, out), daemon=True)
         sender.start()

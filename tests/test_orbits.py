@@ -158,13 +158,15 @@ def test_the_orbit_budget_is_a_whole_number(max_points):
         frequency_response("CompliantSDS", max_points=max_points)
 
 
-def test_a_ctrl_c_stops_a_response_with_an_interrupted_as_every_long_run(monkeypatch):
+def test_a_ctrl_c_stops_a_response_with_an_interrupted_as_every_long_run():
     import os
     import signal
     import threading
 
     from pvard_cosim.errors import Interrupted
 
+    # Ctrl-C's own handler whatever the test run inherited (a job in the background ignores SIGINT)
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
     timer.start()
     try:
@@ -172,3 +174,4 @@ def test_a_ctrl_c_stops_a_response_with_an_interrupted_as_every_long_run(monkeyp
             frequency_response("CompliantSDS", rpm=(200.0, 400.0), parameters={"amplitude": 1.4e-3})
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, before)

@@ -118,6 +118,16 @@ def test_a_row_whose_numbers_break_the_physics_is_recomputed(stored, changes, sa
     np.testing.assert_allclose(again["x_top_amplitude"], first["x_top_amplitude"], rtol=1e-9)
 
 
+def test_a_rounding_level_energy_is_no_physics_broken(stored):
+    # -3e-15 J a cycle where the string barely moves is rounding (the main job's Figure 33 had one)
+    path, first = stored
+    table = pd.read_csv(path, dtype=str, keep_default_na=False)
+    table.loc[len(table) - 1, "energy_dissipated_per_cycle"] = "-2.88658e-15"
+    table.to_csv(path, index=False)
+    again, warned = resumed(path)
+    assert not warned and (again["energy_dissipated_per_cycle"] == -2.88658e-15).any()  # kept, not recomputed
+
+
 def test_a_row_longer_than_the_csv_modules_field_limit_still_resumes(stored):
     path, first = stored
     table = pd.read_csv(path, dtype=str, keep_default_na=False)

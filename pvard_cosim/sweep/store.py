@@ -40,6 +40,9 @@ def key(point):
 # never negative for an amplitude, a stroke, a residual, a time or a count; and known in every
 # row marked converged (a settled run has its amplitude, its bit forces and when it settled).
 MAY_BE_INFINITE = ("cycles_to_failure", "hours_to_failure")
+# J: an energy below this is rounding (master.energy.NOISE), whatever was exchanged: -3e-15 J
+# per cycle at a setting that barely moves is no steady state creating energy
+ROUNDING_ENERGY = 1e-9
 NOT_NEGATIVE = ("x_top_amplitude", "stroke_used", "energy_error", "settled_time", "stress_range", "simulated_time",
                 "macro_steps", "fmu_steps") + MAY_BE_INFINITE
 # A row without an error whose top mass swings more than this is no run's: the top moves at most
@@ -280,7 +283,7 @@ def _physics_problem(values, converged, failed):
         a, b = values[low], values[high]
         if a > b + 1e-9 * max(abs(a), abs(b), 1.0):  # NaN compares false: an unknown is no contradiction
             return f"{low} = {a:g} is above {high} = {b:g}"
-    if converged and values["energy_dissipated_per_cycle"] < 0:
+    if converged and values["energy_dissipated_per_cycle"] < -ROUNDING_ENERGY:
         return (f"energy_dissipated_per_cycle = {values['energy_dissipated_per_cycle']:g} J in a steady state: "
                 "the string only dissipates what the rock puts in")
     if not failed and values["x_top_amplitude"] > MAX_AMPLITUDE:

@@ -1,7 +1,7 @@
 """The ``pvard-cosim`` command's entry point. It imports nothing heavy itself, so that a Ctrl-C
 or a SIGTERM while the package loads (numpy, fmpy: a large part of a short run's second) ends the
 command as one during a run does: one line, exit code 130 (143 for SIGTERM), no traceback; and
-one after the verb finished says so instead of cutting the interpreter's exit short."""
+one after the verb finished does not cut the interpreter's exit short."""
 
 import atexit
 import os
